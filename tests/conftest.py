@@ -1,5 +1,3 @@
-import os
-
 import pytest
 
 
@@ -9,11 +7,5 @@ def pytest_addoption(parser):
 
 @pytest.fixture(scope="session")
 def device(request):
+    """Warp device the simulator tests run on (Warp's kernel cache lives in the user cache, not the repo)."""
     return request.config.getoption("--device")
-
-
-@pytest.fixture(scope="session", autouse=True)
-def _warp_cache(tmp_path_factory):
-    """Keep Warp's kernel cache out of the repository."""
-    os.environ.setdefault("WARP_CACHE_PATH", str(tmp_path_factory.getbasetemp() / "warp-cache"))
-    yield
