@@ -1,0 +1,218 @@
+"""Contact physics of the particles: Tsuji normal force, regularised Coulomb friction, and the
+per-particle force kernel over all cells of all cases at once.
+
+Precision: float64 throughout. Indentations under the particles' own weight are ~1e-8 m against
+positions of ~1e-2 m (cell-relative), which float32 (ulp ~1e-9 m at 1 cm) resolves only to ~10 %;
+the H100's full-rate FP64 and the latency-bound workload make float64 cost little.
+"""
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+_ZERO = wp.constant(wp.float64(0.0))
+_HALF = wp.constant(wp.float64(0.5))
+_ONE = wp.constant(wp.float64(1.0))
+
+
+@wp.func
+def tsuji_normal_force(delta: wp.float64, delta_dot: wp.float64, kn: wp.float64, eta: wp.float64):
+    """Magnitude of the Tsuji normal contact force [N] (paper Eq. 16, with Tsuji 1992's sqrt(m* k_n)):
+
+    F = k_n delta^(3/2) + eta delta^(1/4) delta_dot,   eta = alpha sqrt(m* k_n)   [N s m^-5/4],
+
+    clipped at zero so that a separating contact does not attract. ``delta`` [m] is the overlap
+    (> 0 in contact), ``delta_dot`` [m/s] its rate (> 0 approaching).
+    """
+    f = kn * wp.pow(delta, wp.float64(1.5)) + eta * wp.pow(delta, wp.float64(0.25)) * delta_dot
+    return wp.max(f, _ZERO)
+
+
+@wp.func
+def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64):
+    """Tangential force [N] opposing the tangential slip velocity ``v_t`` [m/s] (paper Eqs. 21-23).
+
+    Coulomb sliding ``-mu |F_n| v_t/|v_t|``, regularised at vanishing slip by a viscous law of rate
+    ``rate`` [1/s]: ``|F_t| = min(mu F_n, m_eff rate |v_t|)``, so that a slip below
+    ``mu F_n / (m_eff rate)`` is damped out smoothly instead of chattering.
+    """
+    speed = wp.length(v_t)
+    if speed <= wp.float64(1.0e-30):
+        return wp.vec3d(_ZERO, _ZERO, _ZERO)
+    ft = wp.min(mu * fn, m_eff * rate * speed)
+    return v_t * (-ft / speed)
+
+
+@wp.func
+def elastic_energy(delta: wp.float64, kn: wp.float64):
+    """Hertz elastic energy stored in a contact [J]: U = 2/5 k_n delta^(5/2)."""
+    return wp.float64(0.4) * kn * wp.pow(delta, wp.float64(2.5))
+
+
+@wp.func
+def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
+    """Rotate ``v`` about the x axis by the angle with cosine ``c`` and sine ``s``."""
+    return wp.vec3d(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
+
+
+@wp.kernel
+def eval_particle_forces(
+    # Model:
+    particle_cell: wp.array[wp.int32],
+    particle_radius: wp.array[wp.float64],
+    particle_mass: wp.array[wp.float64],
+    cell_case: wp.array[wp.int32],
+    cell_particle_start: wp.array[wp.int32],
+    cell_particle_count: wp.array[wp.int32],
+    plane_normal: wp.array[wp.vec3d],
+    plane_offset: wp.array[wp.float64],
+    case_contact: wp.array2d[wp.float64],
+    friction_rate: wp.float64,
+    # State in:
+    cell_kin_in: wp.array2d[wp.float64],
+    particle_q_in: wp.array[wp.vec3d],
+    particle_qd_in: wp.array[wp.vec3d],
+    particle_w_in: wp.array[wp.vec3d],
+    # State out:
+    particle_f_out: wp.array[wp.vec3d],
+    particle_t_out: wp.array[wp.vec3d],
+    particle_reaction_out: wp.array2d[wp.float64],
+):
+    """Contact force and torque on each particle from the other particles of its cell and from the
+    cell's planes (paper Eqs. 4-7, 12-23), one thread per particle over all cells of all cases.
+
+    Particle positions are relative to the rest position of their cell centre, in inertial axes.
+    ``cell_kin_in[c] = (w, theta, w_dot, theta_dot)`` is the cell's heave [m], its rotation about x
+    [rad] (the beam slope), and their rates. ``case_contact[case] = (kn_pp_factor, kn_pw_factor,
+    alpha_pp, alpha_pw, mu_pp, mu_pw)`` with the factors ``4/3 E*`` [Pa] of Eqs. 18-19.
+
+    ``particle_reaction_out[i] = (F_z, M_x, P_normal, P_friction, U_elastic)``: vertical force [N] and
+    moment about the cell's x axis [N m] that particle i exerts on the cell walls, the power [W]
+    dissipated by normal damping and by friction in its contacts, and the elastic energy [J] stored in
+    them (pair contacts count half for each partner so that sums over particles are totals).
+    """
+    i = wp.tid()
+    c = particle_cell[i]
+    case = cell_case[c]
+    ri = particle_radius[i]
+    mi = particle_mass[i]
+    pi = particle_q_in[i]
+    vi = particle_qd_in[i]
+    wi = particle_w_in[i]
+
+    kpp = case_contact[case, 0]
+    kpw = case_contact[case, 1]
+    alpha_pp = case_contact[case, 2]
+    alpha_pw = case_contact[case, 3]
+    mu_pp = case_contact[case, 4]
+    mu_pw = case_contact[case, 5]
+
+    f = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    tq = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    p_normal = _ZERO
+    p_friction = _ZERO
+    u_elastic = _ZERO
+
+    # particle-particle (Eqs. 6, 16, 18, 20, 22)
+    start = cell_particle_start[c]
+    count = cell_particle_count[c]
+    for k in range(count):
+        j = start + k
+        if j != i:
+            rj = particle_radius[j]
+            d = particle_q_in[j] - pi
+            dist = wp.length(d)
+            delta = ri + rj - dist
+            if delta > _ZERO and dist > _ZERO:
+                n = d / dist
+                mj = particle_mass[j]
+                m_star = mi * mj / (mi + mj)
+                kn = kpp * wp.sqrt(ri * rj / (ri + rj))
+                eta = alpha_pp * wp.sqrt(m_star * kn)
+                ai = ri - _HALF * delta
+                aj = rj - _HALF * delta
+                v_rel = vi - particle_qd_in[j] + wp.cross(ai * wi + aj * particle_w_in[j], n)
+                delta_dot = wp.dot(v_rel, n)
+                fn = tsuji_normal_force(delta, delta_dot, kn, eta)
+                v_t = v_rel - delta_dot * n
+                ft = coulomb_friction(v_t, fn, mu_pp, m_star, friction_rate)
+                fc = ft - fn * n
+                f = f + fc
+                tq = tq + wp.cross(ai * n, fc)
+                p_normal = p_normal + _HALF * (fn - kn * wp.pow(delta, wp.float64(1.5))) * delta_dot
+                p_friction = p_friction - _HALF * wp.dot(ft, v_t)
+                u_elastic = u_elastic + _HALF * elastic_energy(delta, kn)
+
+    # particle-wall (Eqs. 8-14, 16, 19, 22): planes n.x' <= d in the cell's body frame
+    w = cell_kin_in[c, 0]
+    th = cell_kin_in[c, 1]
+    wd = cell_kin_in[c, 2]
+    thd = cell_kin_in[c, 3]
+    cs = wp.cos(th)
+    sn = wp.sin(th)
+    centre = wp.vec3d(_ZERO, _ZERO, w)
+    rel = pi - centre
+    body = rotate_x(rel, cs, -sn)
+    kw = kpw * wp.sqrt(ri)
+    eta_w = alpha_pw * wp.sqrt(mi * kw)
+    fz_wall = _ZERO
+    mx_wall = _ZERO
+    for k in range(plane_offset.shape[0]):
+        gap = plane_offset[k] - wp.dot(plane_normal[k], body)
+        delta = ri - gap
+        if delta > _ZERO:
+            n = rotate_x(plane_normal[k], cs, sn)
+            arm = rel + gap * n  # contact point relative to the cell centre
+            v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
+            v_rel = vi + wp.cross(gap * wi, n) - v_wall
+            delta_dot = wp.dot(v_rel, n)
+            fn = tsuji_normal_force(delta, delta_dot, kw, eta_w)
+            v_t = v_rel - delta_dot * n
+            ft = coulomb_friction(v_t, fn, mu_pw, mi, friction_rate)
+            fc = ft - fn * n
+            f = f + fc
+            tq = tq + wp.cross(gap * n, fc)
+            # reaction on the cell: -fc at the contact point
+            fz_wall = fz_wall - fc[2]
+            mx_wall = mx_wall - (arm[1] * fc[2] - arm[2] * fc[1])
+            p_normal = p_normal + (fn - kw * wp.pow(delta, wp.float64(1.5))) * delta_dot
+            p_friction = p_friction - wp.dot(ft, v_t)
+            u_elastic = u_elastic + elastic_energy(delta, kw)
+
+    particle_f_out[i] = f
+    particle_t_out[i] = tq
+    particle_reaction_out[i, 0] = fz_wall
+    particle_reaction_out[i, 1] = mx_wall
+    particle_reaction_out[i, 2] = p_normal
+    particle_reaction_out[i, 3] = p_friction
+    particle_reaction_out[i, 4] = u_elastic
+
+
+def launch_particle_forces(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd=False):
+    """Host launcher of :func:`eval_particle_forces` (no-op without particles); with ``record_cmd``
+    returns the recorded launch instead of running it."""
+    if model.n_particles == 0:
+        return None
+    return wp.launch(
+        eval_particle_forces,
+        dim=model.n_particles,
+        inputs=[
+            model.particle_cell,
+            model.particle_radius,
+            model.particle_mass,
+            model.cell_case,
+            model.cell_particle_start,
+            model.cell_particle_count,
+            model.plane_normal,
+            model.plane_offset,
+            model.case_contact,
+            wp.float64(model.friction_rate),
+            kin,
+            q,
+            qd,
+            w,
+        ],
+        outputs=[f_out, t_out, reaction_out],
+        device=model.device,
+        record_cmd=record_cmd,
+    )

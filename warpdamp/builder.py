@@ -1,0 +1,206 @@
+"""ModelBuilder: accumulates cases in plain Python/NumPy, ``finalize(device)`` makes the device
+:class:`~warpdamp.types.Model` (the one allocation boundary of the simulator)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import warp as wp
+
+from .geometry import CellShape
+from .modal import ModalModel
+from .types import Model
+
+
+def tsuji_alpha(restitution: float) -> float:
+    """Damping constant alpha of the Tsuji model from the restitution coefficient (paper Eq. 17)."""
+    e = float(restitution)
+    if not 0.0 < e <= 1.0:
+        raise ValueError("restitution must be in (0, 1]")
+    if e == 1.0:
+        return 0.0
+    le = np.log(e)
+    return float(-le * np.sqrt(5.0 / (le * le + np.pi * np.pi)))
+
+
+def hertz_modulus_factor(E1: float, nu1: float, E2: float, nu2: float) -> float:
+    """4/3 E* [Pa] with 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 (paper Eqs. 18-19; k_n is this times
+    sqrt of the effective radius)."""
+    return 4.0 / 3.0 * E1 * E2 / ((1.0 - nu1**2) * E2 + (1.0 - nu2**2) * E1)
+
+
+@dataclass
+class ContactParameters:
+    """Materials and contact laws of one case (SI units)."""
+
+    particle_youngs_modulus: float = 2.0e9  # [Pa], acrylic (paper Table 3)
+    particle_poisson: float = 0.35  # [-]
+    wall_youngs_modulus: float = 72e9  # [Pa], aluminium
+    wall_poisson: float = 0.33  # [-]
+    restitution_pp: float = 0.9  # [-]
+    restitution_pw: float = 0.9  # [-]
+    friction_pp: float = 0.52  # [-]
+    friction_pw: float = 0.45  # [-]
+
+    def row(self) -> list:
+        Ep, nup, Ew, nuw = self.particle_youngs_modulus, self.particle_poisson, self.wall_youngs_modulus, self.wall_poisson
+        return [hertz_modulus_factor(Ep, nup, Ep, nup), hertz_modulus_factor(Ep, nup, Ew, nuw),
+                tsuji_alpha(self.restitution_pp), tsuji_alpha(self.restitution_pw), self.friction_pp, self.friction_pw]
+
+
+@dataclass
+class RigMotion:
+    """Prescribed rigid motion of a rig case's cells:
+    ``w = z0 + vz t + A sin(2 pi f t)``, ``theta = theta0 + theta_rate t + Theta sin(2 pi f t + phi)``."""
+
+    z0: float = 0.0  # [m]
+    vz: float = 0.0  # [m/s]
+    amplitude: float = 0.0  # A [m]
+    frequency: float = 0.0  # f [Hz]
+    theta0: float = 0.0  # [rad]
+    theta_rate: float = 0.0  # [rad/s]
+    theta_amplitude: float = 0.0  # Theta [rad]
+    theta_phase: float = 0.0  # phi [rad]
+
+    def row(self) -> list:
+        return [self.z0, self.vz, self.amplitude, 2.0 * np.pi * self.frequency, self.theta0, self.theta_rate,
+                self.theta_amplitude, self.theta_phase]
+
+
+@dataclass
+class _Case:
+    kind: int
+    modal: ModalModel | None
+    cell_xy: np.ndarray  # (n_cells, 2)
+    particles: list  # per cell: (positions (n,3), radii (n,), masses (n,))
+    contact: ContactParameters
+    rig: RigMotion
+    drive_y: float
+    drive: np.ndarray | None
+    meta: dict = field(default_factory=dict)
+
+
+class ModelBuilder:
+    """Collects cases, then :meth:`finalize` allocates the device model.
+
+    Args:
+        shape: the cell prism shared by all cells
+        n_modes: number of modes every beam case carries (rig cases carry zeros)
+    """
+
+    def __init__(self, shape: CellShape, n_modes: int = 1):
+        self.shape = shape
+        self.n_modes = int(n_modes)
+        self.cases: list[_Case] = []
+
+    def add_beam_case(self, modal: ModalModel, cell_xy, particles, contact: ContactParameters,
+                      drive_y: float, drive: np.ndarray | None, **meta) -> int:
+        """A beam case: cells at ``cell_xy`` [m] (x across, y along the beam), ``particles[c] =
+        (positions [m] in the cell frame (n, 3), radii [m] (n,), masses [kg] (n,))``, the drive force
+        samples [N] applied at ``drive_y`` [m]."""
+        if modal.n_modes != self.n_modes:
+            raise ValueError(f"beam case has {modal.n_modes} modes, builder expects {self.n_modes}")
+        self.cases.append(_Case(0, modal, np.asarray(cell_xy, dtype=np.float64).reshape(-1, 2), list(particles),
+                                contact, RigMotion(), float(drive_y), drive, meta))
+        return len(self.cases) - 1
+
+    def add_rig_case(self, rig: RigMotion, cell_xy, particles, contact: ContactParameters, **meta) -> int:
+        """A rig case: its cells follow ``rig``; the modal state stays at rest."""
+        self.cases.append(_Case(1, None, np.asarray(cell_xy, dtype=np.float64).reshape(-1, 2), list(particles),
+                                contact, rig, 0.0, None, meta))
+        return len(self.cases) - 1
+
+    def finalize(self, device, dt: float = 1.0e-6, gravity=(0.0, 0.0, -9.80665), friction_rate: float = 5.0e4,
+                 moment_feedback: bool = False, drive_rate: float = 40960.0) -> Model:
+        """Allocate the :class:`Model` on ``device`` (``"cpu"`` or ``"cuda:0"``)."""
+        if not self.cases:
+            raise ValueError("ModelBuilder: no cases")
+        nm = self.n_modes
+        ncase = len(self.cases)
+        kind, rig, contact = [], [], []
+        cstart, ccount = [], []
+        omega, zeta, mass, dpsi_e = (np.zeros((ncase, nm)) for _ in range(4))
+        omega[:] = 1.0
+        mass[:] = 1.0
+        cell_case, cell_xy, psi, dpsi, pstart, pcount = [], [], [], [], [], []
+        pcell, prad, pmass, ppos = [], [], [], []
+        n_drive = max([len(c.drive) for c in self.cases if c.drive is not None] or [4])
+        drive = np.zeros((ncase, n_drive))
+        for k, case in enumerate(self.cases):
+            kind.append(case.kind)
+            rig.append(case.rig.row())
+            contact.append(case.contact.row())
+            cstart.append(len(cell_case))
+            ccount.append(len(case.cell_xy))
+            if case.modal is not None:
+                omega[k], zeta[k], mass[k] = case.modal.omega, case.modal.zeta, case.modal.mass
+                dpsi_e[k] = case.modal.shape([case.drive_y])[0]
+                ys = case.cell_xy[:, 1]
+                psi.append(case.modal.shape(ys) if len(ys) else np.zeros((0, nm)))
+                dpsi.append(case.modal.slope(ys) if len(ys) else np.zeros((0, nm)))
+            else:
+                psi.append(np.zeros((len(case.cell_xy), nm)))
+                dpsi.append(np.zeros((len(case.cell_xy), nm)))
+            if case.drive is not None:
+                drive[k, : len(case.drive)] = case.drive
+            if len(case.particles) != len(case.cell_xy):
+                raise ValueError("ModelBuilder: one particle set per cell is needed")
+            for c, (pos, rad, ms) in enumerate(case.particles):
+                cid = len(cell_case)
+                cell_case.append(k)
+                cell_xy.append(case.cell_xy[c])
+                pstart.append(len(pcell))
+                pcount.append(len(rad))
+                pcell.extend([cid] * len(rad))
+                prad.extend(np.asarray(rad, dtype=np.float64).tolist())
+                pmass.extend(np.asarray(ms, dtype=np.float64).tolist())
+                ppos.append(np.asarray(pos, dtype=np.float64).reshape(-1, 3))
+        n_cells, n_particles = len(cell_case), len(pcell)
+        psi = np.concatenate(psi) if n_cells else np.zeros((1, nm))
+        dpsi = np.concatenate(dpsi) if n_cells else np.zeros((1, nm))
+        prad, pmass = np.asarray(prad), np.asarray(pmass)
+
+        def arr(a, dtype, min_len=1):
+            a = np.asarray(a)
+            if a.shape[0] == 0:
+                a = np.zeros((min_len,) + a.shape[1:], dtype=a.dtype)
+            return wp.array(a, dtype=dtype, device=device)
+
+        m = Model(device=wp.get_device(device), n_cases=ncase, n_modes=nm, n_cells=n_cells,
+                  n_particles=n_particles, dt=float(dt), friction_rate=float(friction_rate),
+                  moment_feedback=bool(moment_feedback), gravity=tuple(float(g) for g in gravity),
+                  drive_rate=float(drive_rate))
+        m.case_kind = arr(np.asarray(kind, dtype=np.int32), wp.int32)
+        m.case_rig = wp.array(np.asarray(rig, dtype=np.float64), dtype=wp.float64, device=device)
+        m.case_contact = wp.array(np.asarray(contact, dtype=np.float64), dtype=wp.float64, device=device)
+        m.case_cell_start = arr(np.asarray(cstart, dtype=np.int32), wp.int32)
+        m.case_cell_count = arr(np.asarray(ccount, dtype=np.int32), wp.int32)
+        m.modal_omega = wp.array(omega, dtype=wp.float64, device=device)
+        m.modal_zeta = wp.array(zeta, dtype=wp.float64, device=device)
+        m.modal_mass = wp.array(mass, dtype=wp.float64, device=device)
+        m.drive_psi = wp.array(dpsi_e, dtype=wp.float64, device=device)
+        m.drive_samples = wp.array(drive, dtype=wp.float64, device=device)
+        m.cell_case = arr(np.asarray(cell_case, dtype=np.int32), wp.int32)
+        m.cell_psi = wp.array(psi, dtype=wp.float64, device=device)
+        m.cell_dpsi = wp.array(dpsi, dtype=wp.float64, device=device)
+        m.cell_particle_start = arr(np.asarray(pstart, dtype=np.int32), wp.int32)
+        m.cell_particle_count = arr(np.asarray(pcount, dtype=np.int32), wp.int32)
+        m.plane_normal = wp.array(self.shape.normals, dtype=wp.vec3d, device=device)
+        m.plane_offset = wp.array(self.shape.offsets, dtype=wp.float64, device=device)
+        m.particle_cell = arr(np.asarray(pcell, dtype=np.int32), wp.int32)
+        m.particle_radius = arr(prad.astype(np.float64), wp.float64)
+        m.particle_mass = arr(pmass.astype(np.float64), wp.float64)
+        inv_i = 1.0 / (0.4 * pmass * prad**2) if n_particles else np.zeros(0)
+        m.particle_inv_inertia = arr(inv_i, wp.float64)
+        m.host = {
+            "case_kind": np.asarray(kind), "case_cell_start": np.asarray(cstart), "case_cell_count": np.asarray(ccount),
+            "modal_omega": omega, "modal_zeta": zeta, "modal_mass": mass, "drive_psi": dpsi_e,
+            "cell_case": np.asarray(cell_case), "cell_xy": np.asarray(cell_xy).reshape(-1, 2),
+            "cell_psi": psi[:n_cells], "cell_dpsi": dpsi[:n_cells],
+            "cell_particle_start": np.asarray(pstart), "cell_particle_count": np.asarray(pcount),
+            "particle_cell": np.asarray(pcell), "particle_radius": prad, "particle_mass": pmass,
+            "particle_q": np.concatenate(ppos) if n_particles else np.zeros((0, 3)),
+            "shape": self.shape, "cases": self.cases,
+        }
+        return m

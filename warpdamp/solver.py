@@ -1,0 +1,149 @@
+"""The coupled RK4 solver: particle kernels, then the host-orchestrated modal integrator, every stage.
+
+Per RK stage s (time (step + c_s) dt):
+
+1. ``eval_cell_kinematics``: heave and tilt of every cell from the modal stage state (or the rig);
+2. ``eval_particle_forces``: contacts of every particle with its cell mates and its cell's planes;
+3. ``particle_stage``: RK4 update of the particles;
+4. ``reduce_cell_loads``: each cell's particle reactions (Eq. 3) and dissipated powers;
+5. ``modal_stage``: modal loads from the cell forces and the drive, RK4 update of the modes;
+6. ``energy_stage``: RK4 quadrature of the energy ledger.
+
+No step allocates or copies to the host; a bare beam (no particles) launches only 5 and 6.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from .kernels.contact import launch_particle_forces
+from .kernels.integrate import particle_stage
+from .kernels.modal import energy_stage, eval_cell_kinematics, modal_stage, reduce_cell_loads
+from .kernels.record import SAMPLE_COLUMNS, record_sample
+from .types import Model, State
+
+#: RK4 stage times as fractions of dt
+_C = (0.0, 0.5, 0.5, 1.0)
+
+
+class SolverRK4:
+    """Classic RK4 for the coupled beam-particle system, dt from the model."""
+
+    def __init__(self, model: Model):
+        self.model = model
+        self._dt = wp.float64(model.dt)
+        self._g = wp.vec3d(*model.gravity)
+
+    # -- one stage -----------------------------------------------------------------------------------
+    def _kinematics(self, state: State, c: float, record_cmd: bool = False):
+        m = self.model
+        if m.n_cells == 0:
+            return None
+        return wp.launch(eval_cell_kinematics, dim=m.n_cells,
+                         inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_kind, m.case_rig, self._dt,
+                                 wp.float64(c), state.step, state.stage_mq, state.stage_mqd],
+                         outputs=[state.cell_kin], device=m.device, record_cmd=record_cmd)
+
+    def _reduce(self, state: State, record_cmd: bool = False):
+        m = self.model
+        if m.n_cells == 0:
+            return None
+        return wp.launch(reduce_cell_loads, dim=m.n_cells,
+                         inputs=[m.cell_particle_start, m.cell_particle_count, state.cell_kin,
+                                 state.particle_reaction],
+                         outputs=[state.cell_load], device=m.device, record_cmd=record_cmd)
+
+    def _stage(self, state: State, s: int, record_cmd: bool = False) -> list:
+        """Launch (or, with ``record_cmd``, record and return without running) the kernels of stage ``s``."""
+        m = self.model
+        out = [self._kinematics(state, _C[s], record_cmd)]
+        out.append(launch_particle_forces(m, state.cell_kin, state.stage_q, state.stage_qd, state.stage_w,
+                                          state.particle_f, state.particle_t, state.particle_reaction, record_cmd))
+        if m.n_particles:
+            out.append(wp.launch(particle_stage, dim=m.n_particles,
+                      inputs=[m.particle_mass, m.particle_inv_inertia, self._g, self._dt, s,
+                              state.particle_f, state.particle_t],
+                      outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q,
+                               state.stage_qd, state.stage_w, state.acc_q, state.acc_qd, state.acc_w],
+                      device=m.device, record_cmd=record_cmd))
+        out.append(self._reduce(state, record_cmd))
+        out.append(wp.launch(modal_stage, dim=(m.n_cases, m.n_modes),
+                  inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi, m.modal_omega,
+                          m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples, wp.float64(m.drive_rate),
+                          wp.float64(1.0 if m.moment_feedback else 0.0), self._dt, wp.float64(_C[s]), s,
+                          state.step, state.cell_load],
+                  outputs=[state.modal_q, state.modal_qd, state.stage_mq, state.stage_mqd, state.modal_acc,
+                           state.mode_power], device=m.device, record_cmd=record_cmd))
+        out.append(wp.launch(energy_stage, dim=m.n_cases,
+                             inputs=[m.case_cell_start, m.case_cell_count, self._dt, s, state.cell_load,
+                                     state.mode_power],
+                             outputs=[state.energy, state.energy_acc, state.step], device=m.device,
+                             record_cmd=record_cmd))
+        return [cmd for cmd in out if cmd is not None]
+
+    def _recorded_step(self, state: State):
+        """The 4 stages' launches, recorded once per state (``wp.launch(record_cmd=True)``) so that
+        replaying a step costs no argument packing."""
+        cached = getattr(state, "_recorded_step", None)
+        if cached is not None and cached[0] is self:
+            return cached[1]
+        launches = []
+        for s in range(4):
+            launches.extend(self._stage(state, s, record_cmd=True))
+        state._recorded_step = (self, launches)
+        return launches
+
+    def step(self, state: State, n_steps: int = 1):
+        """Advance ``state`` in place by ``n_steps`` RK4 steps of ``model.dt``."""
+        launches = self._recorded_step(state)
+        for _ in range(int(n_steps)):
+            for cmd in launches:
+                cmd.launch()
+
+    def evaluate(self, state: State):
+        """Cell kinematics and loads of the current state (for observables; the state is unchanged)."""
+        m = self.model
+        self._kinematics(state, 0.0)
+        launch_particle_forces(m, state.cell_kin, state.stage_q, state.stage_qd, state.stage_w,
+                               state.particle_f, state.particle_t, state.particle_reaction)
+        self._reduce(state)
+
+
+class RecordBuffer:
+    """Device buffers for ``capacity`` recorder samples of every case."""
+
+    def __init__(self, model: Model, capacity: int):
+        d = model.device
+        self.capacity = int(capacity)
+        self.q = wp.zeros((self.capacity, model.n_cases, model.n_modes), dtype=wp.float64, device=d)
+        self.qd = wp.zeros((self.capacity, model.n_cases, model.n_modes), dtype=wp.float64, device=d)
+        self.case = wp.zeros((self.capacity, model.n_cases, SAMPLE_COLUMNS), dtype=wp.float64, device=d)
+
+    def sample(self, solver: SolverRK4, state: State, row: int):
+        m = solver.model
+        solver.evaluate(state)
+        wp.launch(record_sample, dim=m.n_cases,
+                  inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
+                          m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
+                          state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
+                          state.cell_load],
+                  outputs=[self.q, self.qd, self.case], device=m.device)
+
+    def numpy(self, n: int):
+        """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, 12)."""
+        return self.q.numpy()[:n], self.qd.numpy()[:n], self.case.numpy()[:n]
+
+
+def particle_state_numpy(state: State, n_particles: int):
+    """Host copies of particle positions [m], velocities [m/s], angular velocities [rad/s]."""
+    return (state.particle_q.numpy()[:n_particles], state.particle_qd.numpy()[:n_particles],
+            state.particle_w.numpy()[:n_particles])
+
+
+def set_particle_state(state: State, q=None, qd=None, w=None):
+    """Overwrite particle state from the host (outside the step loop) and resync the stage buffers."""
+    for arr, val in ((state.particle_q, q), (state.particle_qd, qd), (state.particle_w, w)):
+        if val is not None and len(val):
+            wp.copy(arr, wp.array(np.asarray(val, dtype=np.float64).reshape(-1, 3), dtype=wp.vec3d, device=arr.device))
+    state.sync_stage()
