@@ -1,0 +1,184 @@
+r"""H1 frequency response functions and coherence (Welch), and conversions between FRF kinds.
+
+Paper Section 3.2: H1 accelerance from the force and five accelerometers, 4 s Hann blocks, 50 % overlap,
+16 averages from 40 s, 0.25 Hz lines:
+
+.. math::
+    H_1(f) = \frac{G_{fx}(f)}{G_{ff}(f)}, \qquad
+    \gamma^2(f) = \frac{|G_{fx}|^2}{G_{ff}\,G_{xx}}
+
+with ``scipy.signal.csd(force, response)`` (``conj(F) X``) and ``welch(force)``. Frequencies ``f`` are in Hz;
+circular frequencies ``omega = 2 pi f`` [rad/s] are used only inside the kind conversions
+(receptance ``R`` [m/N], mobility ``M = j omega R`` [(m/s)/N], accelerance ``A = -omega^2 R`` [(m/s^2)/N];
+``g/N`` is accelerance divided by :data:`G0`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+#: standard gravity [m/s^2] (accelerance in g/N)
+G0 = 9.80665
+
+#: derivative order of each FRF kind w.r.t. displacement: H_kind = (j omega)^order R
+KIND_ORDER = {"receptance": 0, "mobility": 1, "accelerance": 2}
+#: SI units of each kind, and accepted unit strings with their factor to SI
+SI_UNITS = {"receptance": "m/N", "mobility": "(m/s)/N", "accelerance": "(m/s^2)/N"}
+_UNIT_FACTOR = {
+    "m/N": 1.0, "mm/N": 1e-3,
+    "(m/s)/N": 1.0, "m/s/N": 1.0, "(mm/s)/N": 1e-3,
+    "(m/s^2)/N": 1.0, "m/s^2/N": 1.0, "(m/s2)/N": 1.0, "g/N": G0,
+}
+
+
+@dataclass
+class FrfResult:
+    """FRFs of several responses to one force."""
+
+    f: np.ndarray
+    """frequency lines [Hz], shape (n_freq,)"""
+    H: np.ndarray
+    """FRF, complex, shape (n_resp, n_freq), in ``units``"""
+    coherence: np.ndarray
+    """ordinary coherence [-], shape (n_resp, n_freq) (NaN where unknown, e.g. imported data)"""
+    kind: str = "accelerance"
+    """'accelerance', 'mobility' or 'receptance'"""
+    units: str = "g/N"
+    """units of H, e.g. 'g/N', '(m/s^2)/N', '(m/s)/N', 'm/N'"""
+    n_averages: int = 0
+    """number of Welch averages (0 when unknown)"""
+    labels: tuple = ()
+    """response names, length n_resp (e.g. '1Z'..'5Z')"""
+    fs: float = float("nan")
+    """sample rate of the records [Hz] (NaN when unknown); with ``df`` it gives the block length"""
+    window: object = "hann"
+    """Welch window (scipy name or tuple), or None when unknown"""
+
+    @property
+    def df(self) -> float:
+        """line spacing [Hz]"""
+        return float(self.f[1] - self.f[0])
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """|H|, shape (n_resp, n_freq)"""
+        return np.abs(self.H)
+
+    def to(self, kind: str | None = None, units: str | None = None) -> "FrfResult":
+        """The same FRFs as another kind and/or in other units (see :func:`convert`)."""
+        kind = self.kind if kind is None else kind
+        if units is None:
+            units = "g/N" if (kind == "accelerance" and self.units == "g/N") else SI_UNITS[kind]
+        H = convert(self.H, self.f, self.kind, kind, self.units, units)
+        return replace(self, H=H, kind=kind, units=units)
+
+
+def unit_factor(units: str) -> float:
+    """Factor from ``units`` to SI (e.g. 9.80665 for 'g/N')."""
+    try:
+        return _UNIT_FACTOR[units.replace(" ", "")]
+    except KeyError:
+        raise ValueError(f"unknown FRF units '{units}' (known: {sorted(_UNIT_FACTOR)})") from None
+
+
+def convert(H, f, from_kind: str, to_kind: str, from_units: str | None = None, to_units: str | None = None):
+    r"""Convert FRFs between receptance, mobility and accelerance: :math:`H_{to} = (j\omega)^{n_{to}-n_{from}} H`.
+
+    Args:
+        H: complex, shape (..., n_freq)
+        f: frequencies [Hz], shape (n_freq,); omega = 2 pi f [rad/s]
+        from_kind, to_kind: 'receptance' | 'mobility' | 'accelerance'
+        from_units, to_units: default SI of the kind
+
+    Returns:
+        complex, shape (..., n_freq); lines at f = 0 become NaN when dividing by j omega
+    """
+    for k in (from_kind, to_kind):
+        if k not in KIND_ORDER:
+            raise ValueError(f"unknown FRF kind '{k}' (known: {sorted(KIND_ORDER)})")
+    from_units = SI_UNITS[from_kind] if from_units is None else from_units
+    to_units = SI_UNITS[to_kind] if to_units is None else to_units
+    H = np.asarray(H) * unit_factor(from_units)
+    omega = 2.0 * np.pi * np.asarray(f, dtype=np.float64)
+    order = KIND_ORDER[to_kind] - KIND_ORDER[from_kind]
+    if order != 0:
+        jw = 1j * omega
+        if order > 0:
+            factor = jw**order
+        else:
+            safe = np.where(omega == 0.0, 1.0, jw)
+            factor = np.where(omega == 0.0, np.nan, safe ** float(order))
+        H = H * factor
+    return H / unit_factor(to_units)
+
+
+def h1(force, response, fs: float, block_s: float = 4.0, overlap: float = 0.5, window="hann",
+       kind: str = "accelerance", units: str = "g/N", response_kind: str = "accelerance",
+       response_units: str = "(m/s^2)/N", labels=(), n_averages: int | None = None) -> FrfResult:
+    """H1 estimate with Welch averaging, and the ordinary coherence.
+
+    Args:
+        force: force [N], shape (n,)
+        response: responses, shape (n_resp, n) or (n,), in ``response_units`` x N (acceleration [m/s^2] by
+            default; give response_kind='receptance', response_units='m/N' for displacements)
+        fs: sample rate [Hz]
+        block_s: block length [s] (paper 4 s -> 0.25 Hz lines); nperseg = round(block_s fs)
+        overlap: fraction of overlap (paper 0.5)
+        window: scipy window name or tuple (paper: Hann)
+        kind, units: the FRF returned ('accelerance' in 'g/N' by default; 'mobility', 'receptance' by option)
+        n_averages: use only the first ``n_averages`` blocks (the paper quotes 16 averages of 4 s at 50 %,
+            i.e. 34 s of its 40 s record; 40 s gives 19); default: all the record holds
+
+    Returns:
+        :class:`FrfResult` (f from 0 to fs/2 in steps of 1/block_s)
+    """
+    from scipy.signal import csd, welch
+
+    force = np.asarray(force, dtype=np.float64)
+    x = np.atleast_2d(np.asarray(response, dtype=np.float64))
+    if force.ndim != 1 or x.shape[-1] != force.shape[0]:
+        raise ValueError(f"h1: force must be (n,) and response (n_resp, n); got {force.shape}, {x.shape}")
+    nperseg = int(round(block_s * fs))
+    if nperseg > force.shape[0]:
+        raise ValueError(f"h1: record of {force.shape[0] / fs:.3g} s is shorter than a {block_s} s block")
+    noverlap = int(round(overlap * nperseg))
+    if n_averages is not None:
+        n_use = nperseg + (int(n_averages) - 1) * (nperseg - noverlap)
+        if n_averages < 1 or n_use > force.shape[0]:
+            raise ValueError(f"h1: the record holds fewer than {n_averages} averages")
+        force, x = force[:n_use], x[..., :n_use]
+    kw = dict(fs=fs, window=window, nperseg=nperseg, noverlap=noverlap, detrend=False)
+    f, gff = welch(force, **kw)
+    _, gfx = csd(force[None, :], x, axis=-1, **kw)
+    _, gxx = welch(x, axis=-1, **kw)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        H = gfx / gff
+        coh = np.abs(gfx) ** 2 / (gff * gxx)
+    n_avg = 1 + (force.shape[0] - nperseg) // (nperseg - noverlap)
+    H = convert(H, f, response_kind, kind, response_units, units)
+    return FrfResult(f=f, H=H, coherence=coh.real, kind=kind, units=units, n_averages=int(n_avg),
+                     labels=tuple(labels), fs=float(fs), window=window)
+
+
+def modal_frf(model, response_y, drive_y: float, f, kind: str = "accelerance", units: str = "g/N"):
+    r"""Analytic FRF of a modal model (paper Eq. 24), for convenience in post-processing and plots.
+
+    .. math::
+        R(\omega) = \sum_i \frac{\psi_i(y_r)\psi_i(y_e)}{m_i(\omega_i^2 - \omega^2 + 2j\zeta_i\omega_i\omega)}
+
+    Args:
+        model: ModalModel; response_y [m] shape (n_resp,); drive_y [m]; f [Hz] shape (n_freq,)
+
+    Returns:
+        complex, shape (n_resp, n_freq)
+    """
+    f = np.asarray(f, dtype=np.float64)
+    w = 2.0 * np.pi * f
+    psi_r = model.shape(np.atleast_1d(response_y))
+    psi_e = model.shape(np.atleast_1d(float(drive_y)))[0]
+    den = model.mass[:, None] * (model.omega[:, None] ** 2 - w[None, :] ** 2
+                                 + 2j * model.zeta[:, None] * model.omega[:, None] * w[None, :])
+    R = (psi_r * psi_e[None, :]) @ (1.0 / den)
+    return convert(R, f, "receptance", kind, "m/N", units)
