@@ -86,7 +86,7 @@ def patch_layout(circumradius: float, columns: int, rows: int, tip_y: float, x_c
     return np.asarray(xs), np.asarray(ys)
 
 
-def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Generator, candidates: int = 24,
+def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Generator, candidates: int = 4000,
               key: str = "particles.per_cell") -> np.ndarray:
     """Place ``count`` balls of ``radius`` [m] in ``shape`` without overlap by random sequential
     deposition: for each ball, ``candidates`` random (x', y') positions are tried and the one where a
@@ -107,27 +107,20 @@ def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Genera
     ext = float(np.max(ds)) * 2.0
     pos = np.zeros((count, 3))
     for b in range(count):
-        best = None
-        tries = 0
-        while best is None or tries < candidates:
-            tries += 1
-            if tries > 200 * candidates:
-                break
-            xy = rng.uniform(-ext, ext, size=2)
-            if np.any(ns @ xy > ds):
-                continue
-            z = floor
-            if b:
-                d2 = np.sum((pos[:b, :2] - xy) ** 2, axis=1)
-                near = d2 < (2.0 * r) ** 2
-                if np.any(near):
-                    z = max(z, float(np.max(pos[:b][near, 2] + np.sqrt((2.0 * r) ** 2 - d2[near]))))
-            if best is None or z < best[2]:
-                best = (xy[0], xy[1], z)
-        if best is None or best[2] > top + 1e-12:
+        xy = rng.uniform(-ext, ext, size=(candidates, 2))
+        xy = xy[np.all(xy @ ns.T <= ds, axis=1)]
+        if xy.shape[0] == 0:
+            raise ConfigError("particles.radius", "no room for a ball across the cell")
+        z = np.full(xy.shape[0], floor)
+        if b:
+            d2 = np.sum((xy[:, None, :] - pos[None, :b, :2]) ** 2, axis=2)
+            rest = pos[None, :b, 2] + np.sqrt(np.maximum((2.0 * r) ** 2 - d2, 0.0))
+            z = np.maximum(z, np.max(np.where(d2 < (2.0 * r) ** 2, rest, -np.inf), axis=1))
+        best = int(np.argmin(z))
+        if z[best] > top + 1e-12:
             raise ConfigError(key, f"{count} balls of radius {r:g} m do not fit in the cell "
                               f"(ball {b + 1} would rest above the lid)")
-        pos[b] = best
+        pos[b] = (xy[best, 0], xy[best, 1], z[best])
     return pos
 
 

@@ -1,0 +1,420 @@
+"""``warpdamp.run(config, output)``: config -> model -> settle -> record -> HDF5 (the CLI's ``run``)."""
+
+from __future__ import annotations
+
+import copy
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import Config, load_config
+from .errors import WarpdampError
+
+
+@dataclass
+class RunResult:
+    """What a run returns: the HDF5 path and a summary (also stored in the file)."""
+
+    path: str
+    summary: dict = field(default_factory=dict)
+
+
+def case_configs(config: Config) -> list[dict]:
+    """One config dict per case: the ``[sweep]`` lists applied one value at a time."""
+    sweep = config.data["sweep"]
+    if not sweep:
+        return [config.data]
+    n = len(next(iter(sweep.values())))
+    out = []
+    for k in range(n):
+        c = copy.deepcopy(config.data)
+        for name, values in sweep.items():
+            section, _, key = name.partition(".")
+            c[section][key] = values[k]
+        out.append(c)
+    return out
+
+
+def cell_shape(cells: dict):
+    from .geometry import hexagon_cell, rectangle_cell
+
+    if cells["shape"] == "hexagon":
+        return hexagon_cell(cells["circumradius"], cells["height"])
+    return rectangle_cell(cells["size_x"], cells["size_y"], cells["height"])
+
+
+def cell_positions(c: dict) -> np.ndarray:
+    """Cell centres (x, y) [m], shape (n_cells, 2)."""
+    from .geometry import patch_layout
+
+    cells = c["cells"]
+    if c["rig"]["enabled"]:
+        n = int(c["rig"]["cells"])
+        return np.column_stack([np.arange(n) * 0.01, np.zeros(n)])
+    if cells["layout"] == "patch":
+        tip = cells["tip_y"] if cells["tip_y"] is not None else c["beam"]["length"]
+        x, y = patch_layout(cells["circumradius"], int(cells["columns"]), int(cells["rows"]), tip)
+        return np.column_stack([x, y])
+    pos = np.asarray(cells["positions"], dtype=np.float64)
+    if pos.ndim == 1:
+        pos = np.column_stack([np.zeros_like(pos), pos])
+    if pos.ndim != 2 or pos.shape[1] != 2:
+        raise WarpdampError("config key 'cells.positions': give [y, ...] or [[x, y], ...] in metres")
+    L = c["beam"]["length"]
+    if np.any(pos[:, 1] < 0) or np.any(pos[:, 1] > L):
+        raise WarpdampError(f"config key 'cells.positions': a cell lies outside the beam [0, {L}] m")
+    return pos
+
+
+def drive_signal(c: dict, duration: float, case_index: int) -> np.ndarray:
+    """Drive force samples [N] at ``drive.generation_rate`` covering ``duration`` [s]."""
+    from . import drive as drv
+
+    d = c["drive"]
+    fs = d["generation_rate"]
+    n_dur = duration + 4.0 / fs
+    seed = d["seed"] if d["seed"] is not None else c["run"]["seed"]
+    if d["type"] == "random":
+        x = drv.random_force(n_dur, fs, rms=d["rms"], band=tuple(d["band"]), seed=int(seed) + 7919 * case_index,
+                             psd=d["psd"])
+    elif d["type"] == "sine":
+        x = drv.sine_dwell(n_dur, fs, d["frequency"], d["amplitude"])
+    elif d["type"] == "sweep":
+        x = drv.sine_sweep(n_dur, fs, d["f_start"], d["f_stop"], d["amplitude"])
+    elif d["type"] == "constant":
+        x = np.full(int(round(n_dur * fs)), float(d["amplitude"]))
+    else:
+        x = np.zeros(int(round(n_dur * fs)))
+    return np.asarray(x, dtype=np.float64)
+
+
+def build(config: Config, device: str | None = None):
+    """Model builder inputs for every case: returns (model, modal model, per-case info)."""
+    from .beam import build_modal_model
+    from .builder import ContactParameters, ModelBuilder, RigMotion
+    from .geometry import fill_cell
+
+    base = config.data
+    modal = build_modal_model(base["beam"])
+    shape = cell_shape(base["cells"])
+    builder = ModelBuilder(shape, modal.n_modes)
+    infos = []
+    for k, c in enumerate(case_configs(config)):
+        p, ct, w = c["particles"], c["contact"], c["walls"]
+        contact = ContactParameters(p["youngs_modulus"], p["poisson"], w["youngs_modulus"], w["poisson"],
+                                    ct["restitution_pp"], ct["restitution_pw"], ct["friction_pp"], ct["friction_pw"])
+        xy = cell_positions(c)
+        rng = np.random.default_rng([int(c["run"]["seed"]), k])
+        n = int(p["per_cell"])
+        r = float(p["radius"])
+        mass = float(p["density"]) * 4.0 / 3.0 * np.pi * r**3
+        particles = [(fill_cell(shape, r, n, rng), np.full(n, r), np.full(n, mass)) for _ in range(len(xy))]
+        info = {"cells": len(xy), "particles_per_cell": n, "particle_mass": mass,
+                "total_particle_mass": mass * n * len(xy)}
+        if c["rig"]["enabled"]:
+            rg = c["rig"]
+            om = 2.0 * np.pi * rg["frequency"]
+            amp = rg["amplitude"] if rg["acceleration"] is None else rg["acceleration"] * c["run"]["gravity"] / om**2
+            builder.add_rig_case(RigMotion(amplitude=amp, frequency=rg["frequency"],
+                                           theta_amplitude=rg["theta_amplitude"]), xy, particles, contact)
+            info["rig_amplitude"] = amp
+        else:
+            builder.add_beam_case(modal, xy, particles, contact, c["drive"]["position"],
+                                  drive_signal(c, c["run"]["duration"], k))
+            info["beam_mass"] = float(base["beam"]["width"]) * (
+                2 * base["beam"]["face_thickness"] * base["beam"]["face_density"]
+                + base["beam"]["core_thickness"] * base["beam"]["core_density"]) * base["beam"]["length"]
+            info["mass_ratio"] = info["total_particle_mass"] / info["beam_mass"]
+        infos.append(info)
+    run = base["run"]
+    model = builder.finalize(device or run["device"], dt=run["dt"], gravity=(0.0, 0.0, -run["gravity"]),
+                             friction_rate=base["contact"]["friction_rate"],
+                             moment_feedback=base["contact"]["moment_feedback"],
+                             drive_rate=base["drive"]["generation_rate"])
+    return model, modal, infos
+
+
+def settle(model, state, solver, duration: float, restitution: float = 0.3, progress=None):
+    """Let the particles settle under gravity in cells held at rest, with extra normal damping
+    (restitution ``restitution``); the measured record starts afterwards from t = 0."""
+    import warp as wp
+
+    from .builder import tsuji_alpha
+
+    if model.n_particles == 0 or duration <= 0:
+        return
+    kind, rig, contact = model.case_kind.numpy(), model.case_rig.numpy(), model.case_contact.numpy()
+    c2 = contact.copy()
+    c2[:, 2] = np.maximum(c2[:, 2], tsuji_alpha(restitution))
+    c2[:, 3] = np.maximum(c2[:, 3], tsuji_alpha(restitution))
+    model.case_kind.assign(np.ones_like(kind))
+    model.case_rig.assign(np.zeros_like(rig))
+    model.case_contact.assign(c2)
+    n_steps = int(round(duration / model.dt))
+    chunk = max(1, n_steps // 20)
+    done = 0
+    while done < n_steps:
+        k = min(chunk, n_steps - done)
+        solver.step(state, k)
+        done += k
+        if progress:
+            progress.update(done * model.dt, phase="settle")
+    model.case_kind.assign(kind)
+    model.case_rig.assign(rig)
+    model.case_contact.assign(contact)
+    # restart the clock and the ledger; particles at rest
+    state.step.zero_()
+    state.energy.zero_()
+    state.particle_qd.zero_()
+    state.particle_w.zero_()
+    state.sync_stage()
+    wp.synchronize_device(model.device)
+
+
+def static_equilibrium(model, state, solver):
+    """Start beam cases at the static deflection under the settled particles' weight: modal coordinates
+    q_i = sum_j psi_i(y_j) F_j / (m_i omega_i^2) and the particles moved with their cells."""
+    from .solver import set_particle_state
+
+    h = model.host
+    if model.n_particles == 0:
+        return
+    solver.evaluate(state)
+    fz = state.cell_load.numpy()[: model.n_cells, 0]
+    q = np.zeros((model.n_cases, model.n_modes))
+    for k in range(model.n_cases):
+        if h["case_kind"][k] != 0:
+            continue
+        s, n = h["case_cell_start"][k], h["case_cell_count"][k]
+        load = h["cell_psi"][s:s + n].T @ fz[s:s + n]
+        q[k] = load / (h["modal_mass"][k] * h["modal_omega"][k] ** 2)
+    w = np.einsum("cm,cm->c", h["cell_psi"], q[h["cell_case"]])
+    th = np.einsum("cm,cm->c", h["cell_dpsi"], q[h["cell_case"]])
+    pos = state.particle_q.numpy()[: model.n_particles]
+    pc = h["particle_cell"]
+    cth, sth = np.cos(th[pc]), np.sin(th[pc])
+    new = np.column_stack([pos[:, 0], cth * pos[:, 1] - sth * pos[:, 2], sth * pos[:, 1] + cth * pos[:, 2] + w[pc]])
+    state.modal_q.assign(q)
+    set_particle_state(state, q=new)
+
+
+def fill_fractions(model, state) -> np.ndarray:
+    """Packed-bed height over cell height per case, averaged over its cells (the paper's fill fraction)."""
+    from .geometry import bed_height
+
+    h = model.host
+    shape = h["shape"]
+    pos = state.particle_q.numpy()[: model.n_particles]
+    out = np.zeros(model.n_cases)
+    kin = state.cell_kin.numpy()
+    for k in range(model.n_cases):
+        s, n = h["case_cell_start"][k], h["case_cell_count"][k]
+        vals = []
+        for c in range(s, s + n):
+            p0, cnt = h["cell_particle_start"][c], h["cell_particle_count"][c]
+            if cnt == 0:
+                continue
+            z = pos[p0:p0 + cnt, 2] - (kin[c, 0] if model.n_cells else 0.0)
+            vals.append(bed_height(shape, z, h["particle_radius"][p0:p0 + cnt]) / shape.height)
+        out[k] = float(np.mean(vals)) if vals else 0.0
+    return out
+
+
+def run(config=None, output: str = "result.h5", progress: bool = True, device: str | None = None) -> RunResult:
+    """Run the simulation a config describes and write the HDF5 result to ``output``.
+
+    Args:
+        config: a :class:`~warpdamp.config.Config`, a path to a TOML file, a dict, or None (defaults)
+        output: result file path
+        progress: show a progress bar with simulated time, speed and ETA on stderr
+        device: Warp device, overriding ``run.device``
+    """
+    import warp as wp
+
+    from .progress import Progress
+    from .recorder import ResultWriter
+    from .solver import SolverRK4
+
+    if not isinstance(config, Config):
+        config = load_config(config)
+    c = config.data
+    run_c = c["run"]
+    wp.config.quiet = True
+    wp.init()
+    dev = device or run_c["device"]
+    try:
+        wp.get_device(dev)
+    except Exception:
+        raise WarpdampError(f"config key 'run.device': Warp has no device {dev!r} here "
+                            f"(available: {', '.join(d.alias for d in wp.get_devices())})") from None
+    t_wall0 = _time.perf_counter()
+    model, modal, infos = build(config, dev)
+    sensors_y = np.asarray(c["sensors"]["positions"], dtype=np.float64)
+    psi_s = modal.shape(sensors_y)  # (n_sensors, n_modes)
+    writer = ResultWriter(output, config, dev, model.n_cases, model.n_modes, len(sensors_y))
+    summary = {"cases": infos, "n_particles": model.n_particles, "n_cells": model.n_cells,
+               "n_modes": model.n_modes, "device": dev}
+    status = "complete"
+    try:
+        _write_static(writer, model, modal, c, sensors_y)
+        state = model.state()
+        solver = SolverRK4(model)
+        bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress)
+        t0 = _time.perf_counter()
+        settle(model, state, solver, run_c["settle_time"], progress=bar)
+        summary["settle_wall_s"] = _time.perf_counter() - t0
+        static_equilibrium(model, state, solver)
+        solver.evaluate(state)
+        ff = fill_fractions(model, state)
+        summary["fill_fraction"] = ff.tolist()
+        writer.static("particles", "fill_fraction", ff, "-", definition="packed-bed height / cell height")
+        writer.static("particles", "initial_positions", state.particle_q.numpy()[: model.n_particles], "m")
+        bare = model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
+        t1 = _time.perf_counter()
+        if bare:
+            _record_bare_beam(writer, model, modal, c, psi_s)
+        else:
+            _record(writer, model, solver, state, c, psi_s, bar, settle_offset=run_c["settle_time"])
+        wall = _time.perf_counter() - t1
+        n_steps = int(round(run_c["duration"] / model.dt))
+        summary.update(record_wall_s=wall, steps=n_steps, bare_beam_exact=bool(bare),
+                       wall_s_per_simulated_s=wall / run_c["duration"],
+                       particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
+        bar.close()
+        _write_acquisition(writer, model, c, psi_s)
+        summary["total_wall_s"] = _time.perf_counter() - t_wall0
+    except KeyboardInterrupt:
+        status = "interrupted: keyboard interrupt (the record so far is kept)"
+        raise
+    except Exception as exc:
+        status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
+        raise
+    finally:
+        writer.close(status, summary)
+    return RunResult(output, summary)
+
+
+def _write_static(writer, model, modal, c, sensors_y):
+    h = model.host
+    writer.static("sensors", "positions", sensors_y, "m")
+    writer.static("sensors", "names", np.asarray(c["sensors"]["names"], dtype="S"), "")
+    writer.static("modal", "omega", modal.omega, "rad/s")
+    writer.static("modal", "zeta", modal.zeta, "-")
+    writer.static("modal", "mass", modal.mass, "kg")
+    writer.static("modal", "psi_sensors", modal.shape(sensors_y), "-")
+    writer.static("modal", "psi_drive", modal.shape([c["drive"]["position"]])[0], "-")
+    writer.static("cells", "positions", h["cell_xy"], "m")
+    writer.static("cells", "case", h["cell_case"], "-")
+    writer.static("particles", "radius", h["particle_radius"], "m")
+    writer.static("particles", "mass", h["particle_mass"], "kg")
+    writer.static("particles", "cell", h["particle_cell"], "-")
+    writer.static("drive", "position", c["drive"]["position"], "m")
+
+
+def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
+    from .solver import RecordBuffer, particle_state_numpy
+
+    run_c = c["run"]
+    every = int(round(1.0 / (run_c["record_rate"] * model.dt)))
+    n_samples = int(round(run_c["duration"] / model.dt)) // every
+    chunk = min(4096, n_samples + 1)
+    buf = RecordBuffer(model, chunk)
+    snaps = sorted(float(t) for t in c["output"]["snapshots"])
+    snap_rows = {int(round(t / (every * model.dt))): t for t in snaps}
+    row, done = 0, 0
+    buf.sample(solver, state, 0)
+    row = 1
+    for k in range(1, n_samples + 1):
+        solver.step(state, every)
+        buf.sample(solver, state, row)
+        row += 1
+        if k in snap_rows:
+            q, qd, w = particle_state_numpy(state, model.n_particles)
+            g = writer.f.require_group(f"snapshots/{len(writer.f['snapshots']) if 'snapshots' in writer.f else 0}")
+            g.attrs["time"] = snap_rows[k]
+            g.attrs["units_time"] = "s"
+            for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"), ("angular_velocities", w, "rad/s")):
+                ds = g.create_dataset(name, data=arr)
+                ds.attrs["units"] = u
+        if row == chunk or k == n_samples:
+            _flush(writer, model, buf, row, done, every, psi_s)
+            done += row
+            row = 0
+            bar.update(settle_offset + k * every * model.dt, phase="record")
+
+
+def _flush(writer, model, buf, rows, done, every, psi_s):
+    from .types import ENERGY_NAMES
+
+    q, qd, case = buf.numpy(rows)
+    t = (done + np.arange(rows)) * every * model.dt
+    q = np.moveaxis(q, 0, -1)  # (n_cases, n_modes, n)
+    qd = np.moveaxis(qd, 0, -1)
+    case = np.moveaxis(case, 0, -1)  # (n_cases, 12, n)
+    h = model.host
+    mass, om = h["modal_mass"][:, :, None], h["modal_omega"][:, :, None]
+    energy = {name: case[:, k] for k, name in enumerate(ENERGY_NAMES) if name != "drive_impulse"}
+    energy.update(beam_kinetic=0.5 * np.sum(mass * qd**2, axis=1), beam_strain=0.5 * np.sum(mass * om**2 * q**2, axis=1),
+                  particle_kinetic=case[:, 7], particle_potential=case[:, 8], contact_elastic=case[:, 9])
+    cols = {"modal_q": q, "modal_qd": qd, "sensor_displacement": np.einsum("sm,cmn->csn", psi_s, q),
+            "sensor_velocity": np.einsum("sm,cmn->csn", psi_s, qd), "drive_impulse": case[:, 6]}
+    writer.append(t, cols, energy, {"force_z": case[:, 10], "moment_x": case[:, 11]})
+
+
+def _record_bare_beam(writer, model, modal, c, psi_s):
+    """Particle-free beam: exact linear modal response at the record times (no RK4, no kernels)."""
+    from .linear import modal_response
+
+    run_c = c["run"]
+    drive = model.host["cases"]
+    fs_rec = run_c["record_rate"]
+    n = int(round(run_c["duration"] * fs_rec)) + 1
+    t = np.arange(n) / fs_rec
+    forces = np.stack([cs.drive for cs in drive])
+    r = modal_response(modal, c["drive"]["position"], forces, c["drive"]["generation_rate"],
+                       c["sensors"]["positions"], t_out=t)
+    fz = np.zeros((model.n_cases, n))
+    mass, om, zeta = modal.mass[None, :, None], modal.omega[None, :, None], modal.zeta[None, :, None]
+    # drive impulse and energy integrals by the trapezoid rule on the record grid
+    from scipy.integrate import cumulative_trapezoid
+
+    psi_e = modal.shape([c["drive"]["position"]])[0][None, :, None]
+    v_e = np.sum(psi_e * r.qd, axis=1)
+    impulse = cumulative_trapezoid(r.force, t, initial=0.0, axis=-1)
+    energy = {"drive_work": cumulative_trapezoid(r.force * v_e, t, initial=0.0, axis=-1),
+              "modal_damping": cumulative_trapezoid(np.sum(2 * zeta * om * mass * r.qd**2, axis=1), t, initial=0.0, axis=-1),
+              "beam_kinetic": 0.5 * np.sum(mass * r.qd**2, axis=1),
+              "beam_strain": 0.5 * np.sum(mass * om**2 * r.q**2, axis=1)}
+    cols = {"modal_q": r.q, "modal_qd": r.qd, "sensor_displacement": r.displacement, "sensor_velocity": r.velocity,
+            "drive_impulse": impulse}
+    writer.append(t, cols, energy, {"force_z": fz, "moment_x": fz})
+    writer.f["record"].attrs["method"] = "exact linear modal response (bare beam)"
+
+
+def _write_acquisition(writer, model, c, psi_s):
+    """Interval-mean acceleration and force at the record rate, anti-aliased and resampled to the
+    acquisition rate (``/acquisition``)."""
+    from .post.acquisition import acquire
+
+    fs_rec = c["run"]["record_rate"]
+    t = writer.read_record("time")
+    if len(t) < 3:
+        return
+    v = writer.read_record("sensor_velocity")
+    imp = writer.read_record("drive_impulse")
+    acc = np.diff(v, axis=-1) * fs_rec
+    force = np.diff(imp, axis=-1) * fs_rec
+    t_mid = t[:-1] + 0.5 / fs_rec
+    fs_out = c["output"]["acquisition_rate"]
+    stacked = np.concatenate([force[:, None, :], acc], axis=1)
+    try:
+        a = acquire(t_mid, stacked, fs_rec, fs_out, settle_time=c["output"]["discard_time"])
+    except ValueError as exc:
+        writer.f.attrs["acquisition_note"] = f"no acquisition: {exc}"
+        return
+    writer.static("acquisition", "time", a.t, "s")
+    writer.static("acquisition", "force", a.data[:, 0], "N")
+    writer.static("acquisition", "acceleration", a.data[:, 1:], "m/s^2")
+    writer.f["acquisition"].attrs["sample_rate"] = a.fs
+    writer.f["acquisition"].attrs["anti_alias"] = "interval means at the record rate, then FIR resampling"

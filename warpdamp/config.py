@@ -1,0 +1,259 @@
+"""Config files (TOML, SI units): defaults, validation, and the one place keys are documented.
+
+Every key below is listed in README.md with its unit. ``load_config(path)`` returns a :class:`Config`
+whose ``data`` is the full config with defaults filled in; unknown keys and bad values raise
+:class:`~warpdamp.errors.ConfigError` naming the key.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import ConfigError
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+_POS = "positive"
+_NONNEG = "non-negative"
+_FRACTION = "fraction"  # (0, 1]
+_UNIT = "unit"  # [0, 1]
+
+#: section -> key -> (default, check). ``[beam]`` is checked by :mod:`warpdamp.beam`.
+SCHEMA = {
+    "cells": {
+        "shape": ("hexagon", ("hexagon", "rectangle")),
+        "circumradius": (0.003, _POS),  # [m] hexagon circumscribed radius R
+        "size_x": (0.005, _POS),  # [m] rectangle pocket across the beam
+        "size_y": (0.005, _POS),  # [m] rectangle pocket along the beam
+        "height": (0.0254, _POS),  # [m] cell height h (core thickness)
+        "layout": ("patch", ("patch", "list")),
+        "columns": (16, _POS),  # [-] patch: cells across the width
+        "rows": (5, _POS),  # [-] patch: cells along the beam
+        "tip_y": (None, _POS),  # [m] patch: outer edge (default: beam length)
+        "positions": ([], None),  # [m] layout "list": [[x, y], ...] or [y, ...]
+    },
+    "particles": {
+        "per_cell": (6, _NONNEG),  # [-] balls in every cell
+        "radius": (0.00125, _POS),  # [m]
+        "density": (1180.0, _POS),  # [kg/m^3]
+        "youngs_modulus": (2.0e9, _POS),  # [Pa]
+        "poisson": (0.35, (0.0, 0.5)),  # [-]
+    },
+    "walls": {
+        "youngs_modulus": (72e9, _POS),  # [Pa]
+        "poisson": (0.33, (0.0, 0.5)),  # [-]
+    },
+    "contact": {
+        "restitution_pp": (0.9, _FRACTION),  # [-] particle-particle
+        "restitution_pw": (0.9, _FRACTION),  # [-] particle-wall
+        "friction_pp": (0.52, _NONNEG),  # [-]
+        "friction_pw": (0.45, _NONNEG),  # [-]
+        "friction_rate": (5.0e4, _POS),  # [1/s] regularisation of Coulomb friction at vanishing slip
+        "moment_feedback": (False, bool),  # feed cell moments back through psi'
+    },
+    "drive": {
+        "type": ("random", ("random", "sine", "sweep", "constant", "none")),
+        "position": (0.275, _NONNEG),  # [m] shaker position y_e
+        "rms": (10.0, _NONNEG),  # [N] random: RMS force
+        "psd": (None, _NONNEG),  # [N^2/Hz] random: PSD level (overrides rms)
+        "band": ([5.0, 5000.0], None),  # [Hz] random: band
+        "amplitude": (1.0, None),  # [N] sine/sweep/constant
+        "frequency": (45.6, _POS),  # [Hz] sine
+        "f_start": (5.0, _POS),  # [Hz] sweep
+        "f_stop": (1000.0, _POS),  # [Hz] sweep
+        "seed": (None, None),  # random seed (default: run.seed)
+        "generation_rate": (40000.0, _POS),  # [Hz] sample rate of the generated signal
+    },
+    "sensors": {
+        "positions": ([0.85, 0.75, 0.65, 0.55, 0.45], None),  # [m] accelerometers 1Z..5Z
+        "names": (["1Z", "2Z", "3Z", "4Z", "5Z"], None),
+    },
+    "rig": {
+        "enabled": (False, bool),  # cells follow a prescribed motion instead of the beam
+        "amplitude": (0.0, _NONNEG),  # [m] heave amplitude A
+        "frequency": (50.0, _POS),  # [Hz]
+        "acceleration": (None, _NONNEG),  # [-] Gamma = A omega^2 / g (sets the amplitude)
+        "theta_amplitude": (0.0, _NONNEG),  # [rad]
+        "cells": (1, _POS),  # [-] number of rig cells
+    },
+    "run": {
+        "duration": (0.05, _POS),  # [s] measured record
+        "dt": (1.0e-6, _POS),  # [s] RK4 step
+        "settle_time": (0.01, _NONNEG),  # [s] particle settling before the record (cells at rest)
+        "seed": (1, None),  # seed of the particle filling (and the drive)
+        "device": ("cpu", None),  # Warp device: "cpu", "cuda:0"
+        "record_rate": (50000.0, _POS),  # [Hz] recorder sample rate (a divisor of 1/dt)
+        "gravity": (9.80665, _NONNEG),  # [m/s^2] along -z
+        "bare_beam_exact": (True, bool),  # bare beam: exact linear modal integration (no RK4)
+    },
+    "output": {
+        "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
+        "discard_time": (0.0, _NONNEG),  # [s] start of the record dropped by the acquisition
+        "snapshots": ([], None),  # [s] times of particle snapshots
+    },
+}
+
+
+@dataclass
+class Config:
+    """A validated config: ``data[section][key]`` with defaults filled in."""
+
+    data: dict
+    source: str = "<dict>"
+
+    def __getitem__(self, key):
+        return self.data[key]
+
+    def to_toml(self) -> str:
+        """The full config (defaults included) as TOML text, for provenance."""
+        return dump_toml(self.data)
+
+
+def _check(section: str, key: str, value, check):
+    name = f"{section}.{key}"
+    if check is None or value is None:
+        return value
+    if check is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(name, f"must be true or false, got {value!r}")
+        return value
+    if isinstance(check, tuple) and isinstance(check[0], str):
+        if value not in check:
+            raise ConfigError(name, f"must be one of {', '.join(check)}, got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise ConfigError(name, f"must be a number, got {value!r}")
+    if check == _POS and not value > 0:
+        raise ConfigError(name, f"must be > 0, got {value!r}")
+    if check == _NONNEG and value < 0:
+        raise ConfigError(name, f"must be >= 0, got {value!r}")
+    if check == _FRACTION and not 0 < value <= 1:
+        raise ConfigError(name, f"must be in (0, 1], got {value!r}")
+    if isinstance(check, tuple) and not check[0] <= value < check[1]:
+        raise ConfigError(name, f"must be in [{check[0]}, {check[1]}), got {value!r}")
+    return value
+
+
+def validate(raw: dict) -> dict:
+    """Defaults filled in and every value checked; raises :class:`ConfigError`."""
+    from .beam import validate_beam_section
+
+    if not isinstance(raw, dict):
+        raise ConfigError("<root>", "the config must be a table")
+    unknown = sorted(set(raw) - set(SCHEMA) - {"beam", "sweep"})
+    if unknown:
+        raise ConfigError(unknown[0], f"unknown section (known: beam, {', '.join(SCHEMA)}, sweep)")
+    out = {"beam": validate_beam_section(dict(raw.get("beam", {})))}
+    for section, keys in SCHEMA.items():
+        given = raw.get(section, {})
+        if not isinstance(given, dict):
+            raise ConfigError(section, "must be a table")
+        bad = sorted(set(given) - set(keys))
+        if bad:
+            raise ConfigError(f"{section}.{bad[0]}", f"unknown key (known: {', '.join(keys)})")
+        out[section] = {k: _check(section, k, copy.deepcopy(given.get(k, d)), c) for k, (d, c) in keys.items()}
+    out["sweep"] = _validate_sweep(raw.get("sweep", {}), out)
+    _cross_checks(out)
+    return out
+
+
+def _validate_sweep(sweep: dict, base: dict) -> dict:
+    """``[sweep]``: ``"section.key" = [v1, v2, ...]`` runs one case per value (all lists equally long)."""
+    if not isinstance(sweep, dict):
+        raise ConfigError("sweep", "must be a table of \"section.key\" = [values]")
+    n = None
+    for name, values in sweep.items():
+        section, _, key = name.partition(".")
+        if section not in SCHEMA or key not in SCHEMA[section]:
+            raise ConfigError(f"sweep.{name}", "must name a key as \"section.key\" (beam keys cannot be swept)")
+        if not isinstance(values, list) or not values:
+            raise ConfigError(f"sweep.{name}", "must be a non-empty list")
+        if n is not None and len(values) != n:
+            raise ConfigError(f"sweep.{name}", f"has {len(values)} values, other sweep keys have {n}")
+        n = len(values)
+        for v in values:
+            _check(section, key, v, SCHEMA[section][key][1])
+    return dict(sweep)
+
+
+def _cross_checks(c: dict):
+    p, cells = c["particles"], c["cells"]
+    if int(p["per_cell"]) != p["per_cell"]:
+        raise ConfigError("particles.per_cell", f"must be a whole number, got {p['per_cell']!r}")
+    L = float(c["beam"]["length"])
+    for k, y in enumerate(c["sensors"]["positions"]):
+        if not 0.0 <= float(y) <= L:
+            raise ConfigError("sensors.positions", f"position {k + 1} = {y} m lies outside the beam [0, {L}] m")
+    if len(c["sensors"]["names"]) != len(c["sensors"]["positions"]):
+        raise ConfigError("sensors.names", "needs one name per sensor position")
+    if not c["drive"]["position"] <= L:
+        raise ConfigError("drive.position", f"{c['drive']['position']} m lies outside the beam [0, {L}] m")
+    band = c["drive"]["band"]
+    if not (isinstance(band, list) and len(band) == 2 and 0 <= band[0] < band[1] <= c["drive"]["generation_rate"] / 2):
+        raise ConfigError("drive.band", f"must be [f_low, f_high] with 0 <= f_low < f_high <= generation_rate/2, got {band!r}")
+    run = c["run"]
+    ratio = 1.0 / (run["record_rate"] * run["dt"])
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ConfigError("run.record_rate", f"1/(record_rate dt) must be a whole number of steps, got {ratio:g}")
+    if c["output"]["acquisition_rate"] > run["record_rate"]:
+        raise ConfigError("output.acquisition_rate", "must not exceed run.record_rate")
+    if c["cells"]["layout"] == "list" and not c["cells"]["positions"]:
+        raise ConfigError("cells.positions", "layout \"list\" needs a list of cell positions")
+    for t in c["output"]["snapshots"]:
+        if not 0.0 <= float(t) <= run["duration"]:
+            raise ConfigError("output.snapshots", f"snapshot time {t} s lies outside the record [0, {run['duration']}] s")
+
+
+def load_config(source=None, overrides: dict | None = None) -> Config:
+    """Read and validate a config: a path to a TOML file, a dict, or ``None`` for the defaults.
+    ``overrides`` (``{"section": {"key": value}}``) are merged over it before validation."""
+    if source is None:
+        raw, name = {}, "<defaults>"
+    elif isinstance(source, dict):
+        raw, name = copy.deepcopy(source), "<dict>"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise ConfigError("<file>", f"no such config file: {path}")
+        try:
+            raw = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError("<file>", f"{path} is not valid TOML: {exc}") from None
+        name = str(path)
+    for section, values in (overrides or {}).items():
+        raw.setdefault(section, {}).update(values)
+    return Config(validate(raw), name)
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+
+def dump_toml(data: dict, prefix: str = "") -> str:
+    """Minimal TOML writer for configs (tables, numbers, strings, booleans, lists; ``None`` omitted)."""
+    lines, tables = [], []
+    for k, v in data.items():
+        if isinstance(v, dict):
+            tables.append((k, v))
+        elif v is not None:
+            key = k if k.replace("_", "").isalnum() else _toml_value(k)
+            lines.append(f"{key} = {_toml_value(v)}")
+    for k, v in tables:
+        name = f"{prefix}{k}"
+        lines.append(f"\n[{name}]")
+        lines.append(dump_toml(v, prefix=f"{name}.").strip("\n"))
+    return "\n".join(line for line in lines if line != "") + "\n"

@@ -1,0 +1,107 @@
+"""HDF5 result file: written as the run goes (chunks appended), so an interrupted run keeps its record.
+
+Layout (every dataset has a ``units`` attribute; arrays are case-first, time-last):
+
+- ``/`` attrs: ``warpdamp_version``, ``config_toml`` (the full config), ``config_source``, ``created``,
+  ``device``, ``status`` ("running", "complete", or "interrupted: ...")
+- ``/record/time`` [s] (n,); ``/record/modal_q`` [m] (n_cases, n_modes, n); ``/record/modal_qd`` [m/s];
+  ``/record/sensor_displacement`` [m] and ``/record/sensor_velocity`` [m/s] (n_cases, n_sensors, n);
+  ``/record/drive_impulse`` [N s] (n_cases, n)
+- ``/energy/<name>`` [J] (n_cases, n): the ledger (drive_work, modal_damping, normal_damping, friction,
+  cell_heave_work, cell_moment_work), beam_kinetic, beam_strain, particle_kinetic,
+  particle_potential, contact_elastic; ``/cells/force_z`` [N], ``/cells/moment_x`` [N m] (n_cases, n)
+- ``/acquisition/time`` [s] (n_acq,), ``/acquisition/force`` [N] (n_cases, n_acq),
+  ``/acquisition/acceleration`` [m/s^2] (n_cases, n_sensors, n_acq), attr ``sample_rate`` [Hz]
+- ``/sensors/positions`` [m], ``/sensors/names``; ``/modal/*``; ``/particles/*``; ``/snapshots/<k>/*``
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+
+import numpy as np
+
+from ._version import __version__
+
+_RECORD = {  # name: (units, per-case trailing shape key)
+    "modal_q": "m", "modal_qd": "m/s", "sensor_displacement": "m", "sensor_velocity": "m/s",
+    "drive_impulse": "N s",
+}
+ENERGY_UNITS = "J"
+
+
+class ResultWriter:
+    """Appends recorder chunks to an HDF5 file."""
+
+    def __init__(self, path, config, device: str, n_cases: int, n_modes: int, n_sensors: int):
+        import h5py
+
+        self.path = str(path)
+        self.f = h5py.File(self.path, "w")
+        a = self.f.attrs
+        a["warpdamp_version"] = __version__
+        a["config_toml"] = config.to_toml()
+        a["config_source"] = config.source
+        a["created"] = datetime.datetime.now(datetime.timezone.utc).isoformat()
+        a["device"] = str(device)
+        a["status"] = "running"
+        self.n = 0
+        shapes = {"modal_q": (n_cases, n_modes), "modal_qd": (n_cases, n_modes),
+                  "sensor_displacement": (n_cases, n_sensors), "sensor_velocity": (n_cases, n_sensors),
+                  "drive_impulse": (n_cases,)}
+        rec = self.f.create_group("record")
+        self._ds = {"time": self._extendable(rec, "time", (), "s")}
+        for name, units in _RECORD.items():
+            self._ds[name] = self._extendable(rec, name, shapes[name], units)
+        self.f.create_group("energy")
+        self.f.create_group("cells")
+        self._n_cases = n_cases
+
+    @staticmethod
+    def _extendable(group, name, lead, units):
+        ds = group.create_dataset(name, shape=lead + (0,), maxshape=lead + (None,), dtype="f8",
+                                  chunks=lead + (4096,) if lead else (4096,), compression="gzip",
+                                  compression_opts=1)
+        ds.attrs["units"] = units
+        return ds
+
+    def static(self, group: str, name: str, data, units: str = "", **attrs):
+        """A dataset written once (model data, positions, summaries)."""
+        g = self.f.require_group(group)
+        if name in g:
+            del g[name]
+        ds = g.create_dataset(name, data=data)
+        ds.attrs["units"] = units
+        for k, v in attrs.items():
+            ds.attrs[k] = v
+        return ds
+
+    def append(self, time, columns: dict, energy: dict, cells: dict):
+        """Append ``len(time)`` samples: ``columns[name]`` (lead..., n), ``energy``/``cells`` (n_cases, n)."""
+        n_new = len(time)
+        if n_new == 0:
+            return
+        for group, items, units in (("energy", energy, ENERGY_UNITS), ("cells", cells, None)):
+            for name, (values) in items.items():
+                key = f"{group}/{name}"
+                if key not in self._ds:
+                    u = units or {"force_z": "N", "moment_x": "N m"}.get(name, "")
+                    self._ds[key] = self._extendable(self.f[group], name, (self._n_cases,), u)
+                columns[key] = values
+        columns["time"] = np.asarray(time)
+        for key, values in columns.items():
+            ds = self._ds[key]
+            ds.resize(self.n + n_new, axis=ds.ndim - 1)
+            ds[..., self.n:self.n + n_new] = values
+        self.n += n_new
+        self.f.flush()
+
+    def read_record(self, name: str) -> np.ndarray:
+        return self._ds[name][...]
+
+    def close(self, status: str = "complete", summary: dict | None = None):
+        if summary is not None:
+            self.f.attrs["summary_json"] = json.dumps(summary)
+        self.f.attrs["status"] = status
+        self.f.close()

@@ -1,0 +1,33 @@
+"""``warpdamp run CONFIG.toml -o result.h5``."""
+
+from __future__ import annotations
+
+import json
+
+
+def register(sub):
+    p = sub.add_parser("run", help="run a simulation from a TOML config and write an HDF5 result")
+    p.add_argument("config", nargs="?", help="config file (TOML, SI units); omitted: the built-in defaults")
+    p.add_argument("-o", "--output", default="result.h5", help="result file (HDF5) [result.h5]")
+    p.add_argument("--device", help="Warp device (cpu, cuda:0), overriding run.device")
+    p.add_argument("--duration", type=float, help="record length [s], overriding run.duration")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from .api import run
+    from .config import load_config
+
+    overrides = {"run": {"duration": args.duration}} if args.duration else None
+    config = load_config(args.config, overrides=overrides)
+    result = run(config, args.output, progress=not args.quiet, device=args.device)
+    s = result.summary
+    print(f"wrote {result.path}")
+    print(f"  cases {len(s['cases'])}, cells {s['n_cells']}, particles {s['n_particles']}, modes {s['n_modes']}")
+    print("  fill fraction " + ", ".join(f"{f:.3f}" for f in s["fill_fraction"]))
+    print(f"  record: {s['steps']} steps in {s['record_wall_s']:.1f} s wall "
+          f"({s['wall_s_per_simulated_s']:.3g} wall-s per simulated s)")
+    if args.quiet:
+        print(json.dumps(s))
+    return 0
