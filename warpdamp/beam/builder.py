@@ -29,7 +29,8 @@ BEAM_DEFAULTS = {
     "n_elements": 160,  # [-], finite elements along the beam (sandwich model)
     "max_frequency": 6000.0,  # [Hz], keep every mode below this (the drive reaches 5 kHz)
     "n_modes": 0,  # [-], > 0: exactly this many modes instead of max_frequency
-    "zeta": 0.01,  # [-], scalar or one per mode (modes past the list take its last value)
+    "zeta": 0.01,  # [-], scalar or one per mode (modes past the list take its last value); for a
+    # table, only modes the table gives no damping
     "point_masses": [],  # list of {y [m], mass [kg], rotary_inertia [kg m^2] (optional)}
     "table": "",  # path of a mode table (.csv, or .uff/.unv dataset 55 (+15)) for model = "table"
     "table_mass_per_length": 0.0,  # [kg/m], > 0: generalized masses computed from the tabulated shapes
@@ -219,8 +220,9 @@ def _base_model(b: dict) -> ModalModel:
         else:
             keep = max(1, int(np.sum(m.frequency_hz < b["max_frequency"])))
             m = m.truncated(keep) if keep < m.n_modes else m
-        if "zeta" not in b.get("_given", ()):  # a table's own damping is kept unless beam.zeta is set
-            return m
+        # a table's own damping is kept; beam.zeta fills the modes that have none
+        z = np.where(m.zeta > 0, m.zeta, _zeta_per_mode(b["zeta"], m.n_modes))
+        return m.with_modal_parameters(zeta=z)
     return m.with_modal_parameters(zeta=_zeta_per_mode(b["zeta"], m.n_modes))
 
 
@@ -231,7 +233,6 @@ def build_modal_model(section: dict) -> ModalModel:
     (:mod:`warpdamp.beam.update`): ``method = "processed"`` (default) or ``"naive"``.
     """
     b = validate_beam_section(section)
-    b["_given"] = tuple(section)
     model = _base_model(b)
     u = b["update"]
     if u is None:
