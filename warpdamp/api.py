@@ -144,7 +144,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
 
     if model.n_particles == 0 or duration <= 0:
         return
-    kind, rig, contact = model.case_kind.numpy(), model.case_rig.numpy(), model.case_contact.numpy()
+    kind, rig, contact = (a.numpy().copy() for a in (model.case_kind, model.case_rig, model.case_contact))
     c2 = contact.copy()
     c2[:, 2] = np.maximum(c2[:, 2], tsuji_alpha(restitution))
     c2[:, 3] = np.maximum(c2[:, 3], tsuji_alpha(restitution))

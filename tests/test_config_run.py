@@ -1,0 +1,87 @@
+"""Config validation (bad values name their key), the run API's HDF5 result, the CLI, and the example."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+import warpdamp
+from warpdamp.cli import main
+from warpdamp.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("section,key,value,words", [
+    ("particles", "radius", -1e-3, "> 0"),
+    ("particles", "radius", 0.004, "does not fit"),
+    ("particles", "per_cell", 40, "do not fit"),
+    ("particles", "colour", "red", "unknown key"),
+    ("cells", "height", 0.0, "> 0"),
+    ("contact", "restitution_pp", 1.5, "(0, 1]"),
+    ("run", "record_rate", 33333.0, "whole number"),
+    ("sensors", "positions", [0.9], "outside the beam"),
+    ("drive", "type", "hammer", "one of"),
+])
+def test_bad_values_name_the_key(section, key, value, words):
+    with pytest.raises(ConfigError) as info:
+        cfg = warpdamp.load_config({section: {key: value}, "run": {"duration": 1e-4, "settle_time": 0.0}}
+                                   if section != "run" else {section: {key: value}})
+        from warpdamp.api import build
+
+        build(cfg)
+    assert info.value.key == f"{section}.{key}"
+    assert words in str(info.value)
+
+
+def test_unknown_section_and_cli_message(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[partcles]\nper_cell = 3\n")
+    assert main(["run", str(bad), "-o", str(tmp_path / "x.h5"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "partcles" in err and "Traceback" not in err
+
+
+def test_rig_run_records_cell_force(device, tmp_path):
+    """A rig cell shaken at Gamma = 3 carries the particles: the mean force they exert on the cell over
+    whole periods balances their weight (momentum balance over a steady cycle)."""
+    cfg = warpdamp.load_config({
+        "rig": {"enabled": True, "frequency": 100.0, "acceleration": 3.0, "cells": 2},
+        "particles": {"per_cell": 6},
+        "run": {"duration": 0.05, "settle_time": 0.004, "device": device, "record_rate": 20000.0},
+    })
+    res = warpdamp.run(cfg, str(tmp_path / "rig.h5"), progress=False)
+    with h5py.File(res.path) as f:
+        fz = f["cells/force_z"][0]
+        t = f["record/time"][:]
+        assert f["cells/force_z"].attrs["units"] == "N"
+    weight = 2 * 6 * res.summary["cases"][0]["particle_mass"] * 9.80665
+    last = t >= t[-1] - 0.03  # 3 periods
+    assert np.mean(fz[last]) == pytest.approx(-weight, rel=0.1)
+    assert np.max(np.abs(fz)) > 2 * weight  # impacts
+
+
+def test_example_runs_and_writes_provenance(device, tmp_path):
+    out = tmp_path / "ex.h5"
+    cfg = warpdamp.load_config(ROOT / "examples" / "paper_6balls.toml",
+                               overrides={"run": {"duration": 0.002, "settle_time": 0.001, "device": device},
+                                          "output": {"snapshots": [0.001]}})
+    res = warpdamp.run(cfg, str(out), progress=False)
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete"
+        assert f.attrs["warpdamp_version"] == warpdamp.__version__
+        again = warpdamp.load_config(dict(__import__("tomllib").loads(f.attrs["config_toml"])))
+        assert again.data == cfg.data
+        assert f["record/sensor_velocity"].shape[:2] == (1, 5)
+        assert f["record/sensor_velocity"].attrs["units"] == "m/s"
+        assert f["snapshots/0/positions"].shape == (480, 3)
+    assert res.summary["n_particles"] == 480
+    assert 0.15 < res.summary["fill_fraction"][0] < 0.3  # paper: 20 % for 6 balls
+
+
+def test_cli_entry_point_help():
+    r = subprocess.run([sys.executable, "-m", "warpdamp.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "run" in r.stdout
