@@ -160,25 +160,3 @@ def h1(force, response, fs: float, block_s: float = 4.0, overlap: float = 0.5, w
     H = convert(H, f, response_kind, kind, response_units, units)
     return FrfResult(f=f, H=H, coherence=coh.real, kind=kind, units=units, n_averages=int(n_avg),
                      labels=tuple(labels), fs=float(fs), window=window)
-
-
-def modal_frf(model, response_y, drive_y: float, f, kind: str = "accelerance", units: str = "g/N"):
-    r"""Analytic FRF of a modal model (paper Eq. 24), for convenience in post-processing and plots.
-
-    .. math::
-        R(\omega) = \sum_i \frac{\psi_i(y_r)\psi_i(y_e)}{m_i(\omega_i^2 - \omega^2 + 2j\zeta_i\omega_i\omega)}
-
-    Args:
-        model: ModalModel; response_y [m] shape (n_resp,); drive_y [m]; f [Hz] shape (n_freq,)
-
-    Returns:
-        complex, shape (n_resp, n_freq)
-    """
-    f = np.asarray(f, dtype=np.float64)
-    w = 2.0 * np.pi * f
-    psi_r = model.shape(np.atleast_1d(response_y))
-    psi_e = model.shape(np.atleast_1d(float(drive_y)))[0]
-    den = model.mass[:, None] * (model.omega[:, None] ** 2 - w[None, :] ** 2
-                                 + 2j * model.zeta[:, None] * model.omega[:, None] * w[None, :])
-    R = (psi_r * psi_e[None, :]) @ (1.0 / den)
-    return convert(R, f, "receptance", kind, "m/N", units)
