@@ -14,7 +14,7 @@ def register(sub) -> None:
                                      "and plot the mode shapes")
     p.add_argument("config", help="TOML config file; its [beam] table (and [sensors], [drive])")
     p.add_argument("-o", "--plot", default="modes.png", help="PNG of the mode shapes (default: modes.png)")
-    p.add_argument("--max-modes", type=int, default=8, help="modes drawn in the plot (default: 8)")
+    p.add_argument("--max-modes", type=int, default=6, help="modes drawn in the plot (default: 6)")
     p.set_defaults(func=run_modes)
 
 
