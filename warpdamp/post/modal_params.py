@@ -233,3 +233,37 @@ def mode_table(f, H, bands, kind: str = "accelerance", fit: bool = True, fit_hal
                 pass
         rows.append(row)
     return rows
+
+
+def auto_bands(f, H, f_range=(10.0, 1000.0), prominence_db: float = 10.0, max_modes: int = 12):
+    """Bands around the resonance peaks of ``|H|`` in ``f_range``, split midway between neighbouring peaks.
+
+    Peaks are ``scipy.signal.find_peaks`` maxima of ``20 log10 |H|`` with at least ``prominence_db`` of
+    prominence [dB]; each band runs from midway to the previous peak to midway to the next one (the outer
+    bands stop at the same half-distance, within ``f_range``).
+
+    Args:
+        f: [Hz] (n_freq,); H: (n_freq,)
+
+    Returns:
+        list of (f_lo, f_hi) [Hz], in frequency order (at most ``max_modes``, the most prominent)
+    """
+    from scipy.signal import find_peaks
+
+    f = np.asarray(f, dtype=np.float64)
+    mag = np.abs(np.asarray(H))
+    sel = np.flatnonzero((f >= f_range[0]) & (f <= f_range[1]) & np.isfinite(mag) & (mag > 0))
+    if sel.size < 5:
+        return []
+    db = 20.0 * np.log10(mag[sel])
+    peaks, props = find_peaks(db, prominence=prominence_db)
+    if peaks.size > max_modes:
+        peaks = np.sort(peaks[np.argsort(props["prominences"])[::-1][:max_modes]])
+    fp = f[sel][peaks]
+    bands = []
+    for i, fc in enumerate(fp):
+        lo = 0.5 * (fp[i - 1] + fc) if i > 0 else None
+        hi = 0.5 * (fp[i + 1] + fc) if i + 1 < fp.size else None
+        half = min(x for x in (fc - lo if lo else None, hi - fc if hi else None, 0.3 * fc) if x is not None)
+        bands.append((max(f_range[0], lo if lo else fc - half), min(f_range[1], hi if hi else fc + half)))
+    return bands

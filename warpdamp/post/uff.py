@@ -113,7 +113,7 @@ def read_uff58(path) -> list:
 
 
 def write_frf_uff(path, frf: FrfResult, ref_node: int = 100, binary: bool = False, coherence: bool = True,
-                  nodes=None, description: str = "warpdamp"):
+                  nodes=None, description: str = "warpdamp", load_case_id: int = 0, append: bool = False):
     """Write FRFs (and coherence) as UFF dataset 58 records, SI units, one record per response.
 
     Args:
@@ -124,6 +124,8 @@ def write_frf_uff(path, frf: FrfResult, ref_node: int = 100, binary: bool = Fals
         coherence: also write the coherence records (function type 6)
         nodes: response node numbers, default 1..n_resp
         description: id2 text
+        load_case_id: UFF load case of these records (e.g. the simulation case)
+        append: add to an existing file instead of replacing it
     """
     import pyuff
 
@@ -134,7 +136,7 @@ def write_frf_uff(path, frf: FrfResult, ref_node: int = 100, binary: bool = Fals
     labels = list(frf.labels) if len(frf.labels) == n_resp else [f"{n}Z" for n in nodes]
     df = float(frf.f[1] - frf.f[0])
     common = dict(binary=int(binary), id2=description, id3="NONE", id4="NONE", id5="NONE", ver_num=0,
-                  load_case_id=0, ref_ent_name="SHAKER", ref_node=int(ref_node), ref_dir=3,
+                  load_case_id=int(load_case_id), ref_ent_name="SHAKER", ref_node=int(ref_node), ref_dir=3,
                   abscissa_spacing=1, abscissa_min=float(frf.f[0]), abscissa_inc=df,
                   abscissa_spec_data_type=_SPEC_FREQUENCY, abscissa_axis_units_lab="Hz", x=si.f)
     length_exp = 1
@@ -153,7 +155,7 @@ def write_frf_uff(path, frf: FrfResult, ref_node: int = 100, binary: bool = Fals
                 rsp_node=int(nodes[r]), rsp_dir=3, ord_data_type=4, data=np.asarray(si.coherence[r], dtype=np.float64),
                 ordinate_spec_data_type=0, ordinate_axis_units_lab="NONE", orddenom_spec_data_type=0,
                 orddenom_axis_units_lab="NONE", **common))
-    if path.exists():
+    if path.exists() and not append:
         path.unlink()
     pyuff.UFF(str(path)).write_sets(sets, mode="add")
     return path
@@ -173,11 +175,12 @@ def _units_of(rec: UffFunction, kind: str) -> str:
     return {"accelerance": "(m/s^2)/N", "mobility": "(m/s)/N", "receptance": "m/N"}[kind]
 
 
-def frf_from_uff(records, kind: str | None = None, units: str | None = None) -> FrfResult:
+def frf_from_uff(records, kind: str | None = None, units: str | None = None, load_case: int | None = None) -> FrfResult:
     """Gather FRF (type 4) and coherence (type 6) records into an FrfResult.
 
     Args:
         records: :class:`UffFunction` list (from :func:`read_uff58`)
+        load_case: keep the records of this UFF load case only (default: the first load case found)
         kind: FRF kind wanted (default: the file's, from the ordinate data type; accelerance if unknown)
         units: units wanted (default g/N for accelerance, else SI)
     """
@@ -185,6 +188,12 @@ def frf_from_uff(records, kind: str | None = None, units: str | None = None) -> 
     if not frfs:
         found = sorted({r.func_type for r in records})
         raise UffError(f"no FRF (dataset 58, function type 4) records; function types found: {found or 'none'}")
+    case_of = lambda r: int(r.header.get("load_case_id", 0))  # noqa: E731
+    load_case = case_of(frfs[0]) if load_case is None else int(load_case)
+    records = [r for r in records if case_of(r) == load_case]
+    frfs = [r for r in records if r.func_type == FUNC_FRF]
+    if not frfs:
+        raise UffError(f"no FRF records in load case {load_case}")
     f = frfs[0].x
     for r in frfs[1:]:
         if r.x.shape != f.shape or not np.allclose(r.x, f, rtol=1e-9, atol=1e-9):
@@ -285,12 +294,12 @@ def read_frf_csv(path, kind: str | None = None, units: str | None = None) -> Frf
                      n_averages=int(float(meta.get("n_averages", 0))), labels=tuple(order), window=None)
 
 
-def import_frf(path, kind: str | None = None, units: str | None = None) -> FrfResult:
+def import_frf(path, kind: str | None = None, units: str | None = None, load_case: int | None = None) -> FrfResult:
     """Measured FRFs from a UFF (dataset 58) or CSV file, chosen by extension (.csv / .txt are CSV)."""
     path = Path(path)
     if path.suffix.lower() in (".csv", ".txt"):
         return read_frf_csv(path, kind, units)
-    return frf_from_uff(read_uff58(path), kind, units)
+    return frf_from_uff(read_uff58(path), kind, units, load_case)
 
 
 __all__ = ["UffError", "UffFunction", "uff_set_types", "read_uff58", "write_frf_uff", "frf_from_uff",

@@ -1,0 +1,268 @@
+"""``warpdamp frf RESULT.h5 [--uff FRF.uff]`` and ``warpdamp compare SIM TEST``.
+
+``frf`` reads ``/acquisition`` of a result (force [N] (n_cases, n), acceleration [m/s^2]
+(n_cases, n_sensors, n), attr ``sample_rate`` [Hz]), estimates H1 accelerance in g/N with coherence (Welch,
+Hann, 4 s blocks, 50 % overlap by default), tabulates the modes of the reference sensor and writes, next to
+the result: ``<stem>_frf.h5`` (FRFs of all cases), ``<stem>_modes.md`` (the mode tables), ``<stem>_frf.png``
+(the reference sensor's FRF of every case, paper style), and with ``--uff`` the UFF 58 file.
+
+``compare`` overlays a simulated FRF (a result ``.h5``, a ``_frf.h5``, a UFF 58 or a CSV file) on measured
+FRFs (UFF 58 or CSV) and tabulates, per mode, test against computed (paper Table 4 form).
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError, WarpdampError
+from .frf import FrfResult
+
+
+class ResultFileError(WarpdampError):
+    """A result file that lacks what the command needs."""
+
+
+def register(sub):
+    p = sub.add_parser("frf", help="H1 FRFs, mode table and plot from a result's acquisition")
+    p.add_argument("result", help="result file (HDF5) written by 'warpdamp run'")
+    p.add_argument("--uff", help="also write the FRFs and coherence as UFF dataset 58 to this file")
+    p.add_argument("--uff-binary", action="store_true", help="write binary UFF (58b) instead of ASCII")
+    _analysis_args(p)
+    p.add_argument("--out", help="output prefix [next to the result: <stem>]")
+    p.set_defaults(func=_frf_command)
+
+    c = sub.add_parser("compare", help="overlay a simulated FRF on measured FRFs and tabulate the differences per mode")
+    c.add_argument("simulation", help="result .h5, an '_frf.h5' from 'warpdamp frf', UFF 58 or CSV")
+    c.add_argument("test", help="measured FRFs: UFF 58 (.uff/.unv) or CSV")
+    c.add_argument("--test-response", type=int, default=0, help="response index in the test file [0]")
+    _analysis_args(c)
+    c.add_argument("--out", help="output prefix [next to the simulation: <stem>_compare]")
+    c.set_defaults(func=_compare_command)
+
+
+def _analysis_args(p):
+    p.add_argument("--case", type=int, help="case index (default: all cases for frf, 0 for compare)")
+    p.add_argument("--reference", type=int, default=0, help="sensor index of the mode table (paper: 1Z = 0) [0]")
+    p.add_argument("--block", type=float, default=4.0, help="Welch block length [s] [4]")
+    p.add_argument("--overlap", type=float, default=0.5, help="Welch block overlap fraction [0.5]")
+    p.add_argument("--averages", type=int, help="use only this many blocks (paper: 16) [all]")
+    p.add_argument("--kind", choices=("accelerance", "mobility", "receptance"), default="accelerance",
+                   help="FRF kind [accelerance, in g/N]")
+    p.add_argument("--bands", help="mode bands in Hz, 'lo:hi,lo:hi,...' [found from the peaks]")
+    p.add_argument("--fmax", type=float, default=1000.0, help="upper frequency of tables and plots [Hz] [1000]")
+    p.add_argument("--leakage-fit", action="store_true",
+                   help="curve fit with the Welch window's leakage modelled (for modes spanning few lines)")
+
+
+def _units(kind):
+    return {"accelerance": "g/N", "mobility": "(m/s)/N", "receptance": "m/N"}[kind]
+
+
+def parse_bands(text):
+    """'35:55,200:290' -> [(35.0, 55.0), (200.0, 290.0)]."""
+    bands = []
+    for item in text.split(","):
+        try:
+            lo, hi = (float(v) for v in item.split(":"))
+        except ValueError:
+            raise ConfigError("--bands", f"'{item}' is not 'lo:hi' in Hz") from None
+        if not 0 <= lo < hi:
+            raise ConfigError("--bands", f"'{item}' needs 0 <= lo < hi")
+        bands.append((lo, hi))
+    return bands
+
+
+def read_acquisition(path):
+    """``(t [s] (n,), force [N] (n_cases, n), acceleration [m/s^2] (n_cases, n_sensors, n), fs [Hz], names)``."""
+    import h5py
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(2, "No such file", str(path))
+    try:
+        fh = h5py.File(path, "r")
+    except OSError as exc:
+        raise ResultFileError(f"{path}: not an HDF5 file ({exc})") from None
+    with fh:
+        if "acquisition" not in fh:
+            raise ResultFileError(f"{path}: no /acquisition group (was the run long enough to record?)")
+        g = fh["acquisition"]
+        for name in ("force", "acceleration"):
+            if name not in g:
+                raise ResultFileError(f"{path}: /acquisition/{name} is missing")
+        for name, want in (("force", "N"), ("acceleration", "m/s^2")):
+            u = g[name].attrs.get("units", want)
+            u = u.decode() if isinstance(u, bytes) else str(u)
+            if u not in (want, ""):
+                raise ResultFileError(f"{path}: /acquisition/{name} is in '{u}', expected '{want}'")
+        force = np.atleast_2d(g["force"][()])
+        acc = g["acceleration"][()]
+        if acc.ndim == 2:
+            acc = acc[None]
+        fs = g.attrs.get("sample_rate")
+        t = g["time"][()] if "time" in g else None
+        if fs is None:
+            if t is None or len(t) < 2:
+                raise ResultFileError(f"{path}: /acquisition has neither a sample_rate attribute nor a time axis")
+            fs = 1.0 / float(np.median(np.diff(t)))
+        names = None
+        if "sensors" in fh and "names" in fh["sensors"]:
+            names = tuple(n.decode() if isinstance(n, bytes) else str(n) for n in fh["sensors/names"][()])
+    if force.shape[-1] != acc.shape[-1] or force.shape[0] != acc.shape[0]:
+        raise ResultFileError(f"{path}: force {force.shape} and acceleration {acc.shape} do not match")
+    if names is None or len(names) != acc.shape[1]:
+        names = tuple(f"{i + 1}Z" for i in range(acc.shape[1]))
+    return t, force, acc, float(fs), names
+
+
+def _h1_cases(args, force, acc, fs, names):
+    from .frf import h1
+
+    cases = range(force.shape[0]) if args.case is None else [args.case]
+    out = {}
+    for c in cases:
+        if not 0 <= c < force.shape[0]:
+            raise ConfigError("--case", f"{c} is outside 0..{force.shape[0] - 1}")
+        try:
+            out[c] = h1(force[c], acc[c], fs, block_s=args.block, overlap=args.overlap, kind=args.kind,
+                        units=_units(args.kind), labels=names, n_averages=args.averages)
+        except ValueError as exc:
+            raise ConfigError("--block/--averages", str(exc)) from None
+    return out
+
+
+def _mode_rows(args, frf: FrfResult, response: int, bands=None):
+    from .modal_params import CoarseResolutionWarning, auto_bands, mode_table
+
+    if not 0 <= response < frf.H.shape[0]:
+        raise ConfigError("--reference", f"{response} is outside 0..{frf.H.shape[0] - 1}")
+    H = frf.H[response]
+    if bands is None:
+        bands = parse_bands(args.bands) if args.bands else auto_bands(frf.f, H, (max(2 * frf.df, 5.0), args.fmax))
+    leakage = None
+    if args.leakage_fit and np.isfinite(frf.fs) and frf.window is not None:
+        leakage = (frf.fs, int(round(frf.fs / frf.df)), frf.window)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", CoarseResolutionWarning)
+        rows = mode_table(frf.f, H, bands, kind=frf.kind, leakage=leakage)
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return rows, bands
+
+
+def write_frf_h5(path, frfs: dict):
+    """FRFs of several cases: ``/frf/f`` [Hz], ``/frf/H`` (n_cases, n_resp, n_freq), ``/frf/coherence``."""
+    import h5py
+
+    cases = sorted(frfs)
+    first = frfs[cases[0]]
+    with h5py.File(path, "w") as fh:
+        g = fh.create_group("frf")
+        g.create_dataset("f", data=first.f).attrs["units"] = "Hz"
+        g.create_dataset("H", data=np.stack([frfs[c].H for c in cases])).attrs["units"] = first.units
+        g.create_dataset("coherence", data=np.stack([frfs[c].coherence for c in cases])).attrs["units"] = "-"
+        g.create_dataset("cases", data=np.asarray(cases))
+        g.attrs.update(kind=first.kind, units=first.units, n_averages=first.n_averages, sample_rate=first.fs,
+                       block_s=1.0 / first.df, window=str(first.window), estimator="H1 (Welch)",
+                       labels=np.asarray(first.labels, dtype="S"))
+    return path
+
+
+def read_frf_h5(path, case: int = 0) -> FrfResult:
+    import h5py
+
+    with h5py.File(path, "r") as fh:
+        g = fh["frf"]
+        cases = list(g["cases"][()])
+        if case not in cases:
+            raise ConfigError("--case", f"{case} is not among the cases {cases} of {path}")
+        i = cases.index(case)
+        a = g.attrs
+        labels = tuple(x.decode() for x in a.get("labels", []))
+        return FrfResult(f=g["f"][()], H=g["H"][i], coherence=g["coherence"][i], kind=str(a["kind"]),
+                         units=str(a["units"]), n_averages=int(a["n_averages"]), labels=labels,
+                         fs=float(a["sample_rate"]), window="hann" if a["window"] == "hann" else None)
+
+
+def _frf_command(args) -> int:
+    from .plots import plot_frfs
+    from .tables import mode_table_markdown
+    from .uff import write_frf_uff
+
+    result = Path(args.result)
+    _, force, acc, fs, names = read_acquisition(result)
+    frfs = _h1_cases(args, force, acc, fs, names)
+    prefix = Path(args.out) if args.out else result.with_name(result.stem)
+    h5_path = write_frf_h5(f"{prefix}_frf.h5", frfs)
+    md = [f"# Modes of {result.name}", "",
+          f"H1 {args.kind} [{_units(args.kind)}], Welch: Hann, {args.block:g} s blocks, {100 * args.overlap:g} % "
+          f"overlap, {frfs[min(frfs)].n_averages} averages, {1 / args.block:g} Hz lines, {fs:g} S/s; "
+          f"reference sensor {names[args.reference] if args.reference < len(names) else args.reference}.", ""]
+    for c, frf in frfs.items():
+        rows, _ = _mode_rows(args, frf, args.reference)
+        md.append(mode_table_markdown(rows, units=frf.units, title=f"case {c}"))
+    md_path = Path(f"{prefix}_modes.md")
+    md_path.write_text("\n".join(md))
+    png = plot_frfs([(frf.f, frf.H[args.reference], f"case {c}") for c, frf in frfs.items()], f"{prefix}_frf.png",
+                    f_range=(0.0, args.fmax), units=_units(args.kind),
+                    title=f"{result.name}: {names[args.reference]}",
+                    coherence=[(frf.f, frf.coherence[args.reference], f"case {c}") for c, frf in frfs.items()])
+    print(f"wrote {h5_path}\nwrote {md_path}\nwrote {png}")
+    if args.uff:
+        for k, (c, frf) in enumerate(frfs.items()):
+            write_frf_uff(args.uff, frf, binary=args.uff_binary, load_case_id=c, append=k > 0,
+                          description=f"warpdamp {result.name} case {c}")
+        print(f"wrote {args.uff}")
+    return 0
+
+
+def _load_any(path, args, case: int):
+    """FRF from a result .h5 (H1 of its acquisition), an '_frf.h5', a UFF 58 or a CSV file."""
+    from .uff import import_frf
+
+    path = Path(path)
+    if path.suffix.lower() in (".h5", ".hdf5"):
+        import h5py
+
+        if not path.is_file():
+            raise FileNotFoundError(2, "No such file", str(path))
+        with h5py.File(path, "r") as fh:
+            has_frf = "frf" in fh
+        if has_frf:
+            return read_frf_h5(path, case).to(kind=args.kind, units=_units(args.kind))
+        _, force, acc, fs, names = read_acquisition(path)
+        saved, args.case = args.case, case
+        try:
+            return _h1_cases(args, force, acc, fs, names)[case]
+        finally:
+            args.case = saved
+    return import_frf(path, kind=args.kind, units=_units(args.kind))
+
+
+def _compare_command(args) -> int:
+    from .plots import plot_frfs
+    from .tables import compare_modes, comparison_csv, comparison_markdown
+
+    case = 0 if args.case is None else args.case
+    sim = _load_any(args.simulation, args, case)
+    test = _load_any(args.test, args, case)
+    r_sim, r_test = args.reference, args.test_response
+    if not 0 <= r_test < test.H.shape[0]:
+        raise ConfigError("--test-response", f"{r_test} is outside 0..{test.H.shape[0] - 1}")
+    test_rows, bands = _mode_rows(args, test, r_test)
+    sim_rows, _ = _mode_rows(args, sim, r_sim, bands=bands)
+    cmp = compare_modes(test_rows, sim_rows)
+    prefix = Path(args.out) if args.out else Path(args.simulation).with_name(Path(args.simulation).stem + "_compare")
+    title = f"{Path(args.test).name} (test) against {Path(args.simulation).name} (computed)"
+    text = comparison_markdown(cmp, units=_units(args.kind), title=title)
+    Path(f"{prefix}.md").write_text(text)
+    Path(f"{prefix}.csv").write_text(comparison_csv(cmp))
+    plot_frfs([(test.f, test.H[r_test], "test"), (sim.f, sim.H[r_sim], "simulation")], f"{prefix}.png",
+              f_range=(0.0, args.fmax), units=_units(args.kind), title=title)
+    print(text)
+    print(f"wrote {prefix}.md, {prefix}.csv, {prefix}.png")
+    return 0
