@@ -1,0 +1,132 @@
+"""``warpdamp frf`` and ``warpdamp compare`` on a result file in the solver's layout (made here by the exact
+linear path: a bare beam and a more damped 'treated' beam)."""
+
+import h5py
+import numpy as np
+import pytest
+
+from warpdamp.cli import main
+from warpdamp.drive import interval_mean, random_force
+from warpdamp.linear import modal_response
+from warpdamp.modal import EulerBernoulliCantilever
+from warpdamp.post.acquisition import acquire, boxcar_acceleration
+from warpdamp.post.uff import import_frf, read_uff58, write_frf_csv
+
+F_TEST = np.array([45.6, 241.7, 575.0, 835.5])
+ZETA_BARE = np.array([0.014, 0.016, 0.011, 0.017])
+ZETA_TREATED = np.array([0.043, 0.030, 0.015, 0.014])  # paper Table 4, 93 % fill
+Y_SENSORS = 0.85 - 0.1 * np.arange(5)
+BANDS = "35:55,200:290,530:620,760:920"
+
+
+def _acquisition(zeta, seed, duration=16.0, settle=0.5, fs_gen=10000.0):
+    beam = EulerBernoulliCantilever(EI=1.0e3, rhoA=2.0, length=0.85, n_modes=4)
+    model = beam.with_modal_parameters(omega=2 * np.pi * F_TEST, zeta=zeta)
+    force = random_force(duration + settle + 0.1, fs_gen, band=(5.0, 2200.0), seed=seed)
+    r = modal_response(model, 0.275, force, fs_gen, Y_SENSORS)
+    acc = boxcar_acceleration(r.velocity, fs_gen)
+    fm = interval_mean(force)
+    t = (np.arange(fm.shape[-1]) + 0.5) / fs_gen
+    a = acquire(t, np.vstack([fm[None], acc]), fs_gen, 5000.0, settle_time=settle)
+    n = int(duration * 5000)
+    return a.t[:n], a.data[0, :n], a.data[1:, :n]
+
+
+@pytest.fixture(scope="module")
+def result(tmp_path_factory):
+    path = tmp_path_factory.mktemp("run") / "result.h5"
+    cases = [_acquisition(ZETA_BARE, 1), _acquisition(ZETA_TREATED, 2)]
+    with h5py.File(path, "w") as fh:
+        g = fh.create_group("acquisition")
+        g.create_dataset("time", data=cases[0][0]).attrs["units"] = "s"
+        g.create_dataset("force", data=np.stack([c[1] for c in cases])).attrs["units"] = "N"
+        g.create_dataset("acceleration", data=np.stack([c[2] for c in cases])).attrs["units"] = "m/s^2"
+        g.attrs["sample_rate"] = 5000.0
+        s = fh.create_group("sensors")
+        s.create_dataset("positions", data=Y_SENSORS).attrs["units"] = "m"
+        s.create_dataset("names", data=np.asarray([f"{i}Z" for i in range(1, 6)], dtype="S"))
+    return path
+
+
+def _table_rows(md_text, case):
+    block = md_text.split(f"**case {case}**")[1].split("**case")[0]
+    rows = [line for line in block.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    return [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+
+
+def test_frf_command_writes_table_plot_h5_and_uff(result, tmp_path, capsys):
+    uff = tmp_path / "frf.uff"
+    assert main(["frf", str(result), "--uff", str(uff), "--bands", BANDS]) == 0
+    out = capsys.readouterr().out
+    stem = result.with_name("result")
+    for suffix in ("_frf.h5", "_modes.md", "_frf.png"):
+        assert (stem.parent / f"result{suffix}").is_file(), suffix
+        assert f"result{suffix}" in out
+    png = (stem.parent / "result_frf.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
+    md = (stem.parent / "result_modes.md").read_text()
+    for case, zeta in ((0, ZETA_BARE), (1, ZETA_TREATED)):
+        rows = _table_rows(md, case)
+        assert len(rows) == 4
+        for i in (1, 2):  # well-resolved modes: half-power and fit near the truth
+            # peak line: a broad mode's flat top moves with the ~0.5 % random error of 7 averages
+            assert float(rows[i][1]) == pytest.approx(F_TEST[i], rel=0.003)
+            assert float(rows[i][5]) == pytest.approx(F_TEST[i], abs=0.2)  # fit
+            assert float(rows[i][3]) == pytest.approx(zeta[i], rel=0.05)
+            assert float(rows[i][6]) == pytest.approx(zeta[i], rel=0.03)
+    # UFF: two load cases of 5 FRFs + 5 coherences
+    recs = read_uff58(uff)
+    assert len(recs) == 20 and sorted({r.header["load_case_id"] for r in recs}) == [0, 1]
+    with h5py.File(stem.parent / "result_frf.h5", "r") as fh:
+        H = fh["frf/H"][()]
+        assert H.shape == (2, 5, 10001)  # 0-2500 Hz in 0.25 Hz lines
+        assert fh["frf"].attrs["units"] == "g/N"
+    back = import_frf(uff, load_case=1)
+    np.testing.assert_allclose(back.H, H[1], rtol=1e-10)
+
+
+def test_compare_overlays_and_tabulates(result, tmp_path, capsys):
+    # "test data": the treated case exported as CSV; "simulation": the bare case from the result
+    assert main(["frf", str(result), "--out", str(tmp_path / "r"), "--bands", BANDS]) == 0
+    from warpdamp.post.cli import read_frf_h5
+
+    treated = read_frf_h5(tmp_path / "r_frf.h5", case=1)
+    csv = write_frf_csv(tmp_path / "test.csv", treated)
+    capsys.readouterr()
+    prefix = tmp_path / "cmp"
+    assert main(["compare", str(result), str(csv), "--case", "0", "--bands", BANDS, "--out", str(prefix)]) == 0
+    out = capsys.readouterr().out
+    assert "f test [Hz]" in out and "zeta comp" in out
+    assert (tmp_path / "cmp.png").is_file() and (tmp_path / "cmp.md").is_file()
+    lines = (tmp_path / "cmp.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    rows = [dict(zip(head, line.split(","))) for line in lines[1:]]
+    assert len(rows) == 4
+    for i in (1, 2):
+        r = rows[i]
+        assert float(r["zeta_test"]) == pytest.approx(ZETA_TREATED[i], rel=0.05)
+        assert float(r["zeta_comp"]) == pytest.approx(ZETA_BARE[i], rel=0.05)
+        assert float(r["dzeta_rel"]) == pytest.approx(float(r["zeta_comp"]) / float(r["zeta_test"]) - 1, rel=1e-9)
+        # the peak ratio of two SDOF-like modes at the same frequency goes as 1/zeta
+        assert float(r["peak_comp"]) / float(r["peak_test"]) == pytest.approx(ZETA_TREATED[i] / ZETA_BARE[i], rel=0.1)
+    # comparing a simulation with itself (through UFF) gives zero differences
+    uff = tmp_path / "self.uff"
+    assert main(["frf", str(result), "--case", "0", "--uff", str(uff), "--out", str(tmp_path / "s"),
+                 "--bands", BANDS]) == 0
+    assert main(["compare", str(tmp_path / "s_frf.h5"), str(uff), "--bands", BANDS, "--out", str(tmp_path / "c2")]) == 0
+    lines = (tmp_path / "c2.csv").read_text().splitlines()
+    head = lines[0].split(",")
+    for line in lines[1:]:
+        r = dict(zip(head, line.split(",")))
+        assert abs(float(r["df"])) < 1e-9 and abs(float(r["dzeta_rel"])) < 1e-8
+
+
+def test_bad_input_gives_one_line(tmp_path, capsys):
+    assert main(["frf", str(tmp_path / "missing.h5")]) == 2
+    empty = tmp_path / "empty.h5"
+    with h5py.File(empty, "w") as fh:
+        fh.create_group("record")
+    assert main(["frf", str(empty)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and "no /acquisition group" in err[1]
+    assert main(["frf", str(empty), "--bands", "50-40"]) == 2
