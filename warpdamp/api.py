@@ -259,7 +259,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     try:
         _write_static(writer, model, modal, c, sensors_y)
         state = model.state()
-        solver = SolverRK4(model)
+        solver = SolverRK4(model, use_graph=run_c["cuda_graph"])
         bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress)
         t0 = _time.perf_counter()
         settle(model, state, solver, run_c["settle_time"], progress=bar)

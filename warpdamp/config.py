@@ -91,6 +91,7 @@ SCHEMA = {
         "record_rate": (50000.0, _POS),  # [Hz] recorder sample rate (a divisor of 1/dt)
         "gravity": (9.80665, _NONNEG),  # [m/s^2] along -z
         "bare_beam_exact": (True, bool),  # bare beam: exact linear modal integration (no RK4)
+        "cuda_graph": (True, bool),  # on CUDA, replay the steps between recorder samples as a graph
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate

@@ -11,6 +11,7 @@ def register(sub):
     p.add_argument("-o", "--output", default="result.h5", help="result file (HDF5) [result.h5]")
     p.add_argument("--device", help="Warp device (cpu, cuda:0), overriding run.device")
     p.add_argument("--duration", type=float, help="record length [s], overriding run.duration")
+    p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
 
@@ -19,7 +20,11 @@ def _run(args) -> int:
     from .api import run
     from .config import load_config
 
-    overrides = {"run": {"duration": args.duration}} if args.duration else None
+    overrides = {"run": {}}
+    if args.duration:
+        overrides["run"]["duration"] = args.duration
+    if args.no_cuda_graph:
+        overrides["run"]["cuda_graph"] = False
     config = load_config(args.config, overrides=overrides)
     result = run(config, args.output, progress=not args.quiet, device=args.device)
     s = result.summary

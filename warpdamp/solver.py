@@ -28,12 +28,20 @@ _C = (0.0, 0.5, 0.5, 1.0)
 
 
 class SolverRK4:
-    """Classic RK4 for the coupled beam-particle system, dt from the model."""
+    """Classic RK4 for the coupled beam-particle system, dt from the model.
 
-    def __init__(self, model: Model):
+    Args:
+        model: the model
+        use_graph: on CUDA, replay the steps between two recorder samples as one captured CUDA graph
+            (no host work per stage); ignored on the CPU, which runs the recorded launches eagerly
+    """
+
+    def __init__(self, model: Model, use_graph: bool = True):
         self.model = model
         self._dt = wp.float64(model.dt)
         self._g = wp.vec3d(*model.gravity)
+        self.use_graph = bool(use_graph) and model.device.is_cuda
+        self._graphs = {}
 
     # -- one stage -----------------------------------------------------------------------------------
     def _kinematics(self, state: State, c: float, record_cmd: bool = False):
@@ -94,10 +102,26 @@ class SolverRK4:
         state._recorded_step = (self, launches)
         return launches
 
+    def _graph(self, state: State, n_steps: int):
+        """The CUDA graph of ``n_steps`` steps of ``state`` (captured on first use)."""
+        key = (id(state), n_steps)
+        if key not in self._graphs:
+            launches = self._recorded_step(state)
+            with wp.ScopedCapture(device=self.model.device) as capture:
+                for _ in range(n_steps):
+                    for cmd in launches:
+                        cmd.launch()
+            self._graphs[key] = capture.graph
+        return self._graphs[key]
+
     def step(self, state: State, n_steps: int = 1):
         """Advance ``state`` in place by ``n_steps`` RK4 steps of ``model.dt``."""
+        n_steps = int(n_steps)
+        if self.use_graph and n_steps > 1:
+            wp.capture_launch(self._graph(state, n_steps))
+            return
         launches = self._recorded_step(state)
-        for _ in range(int(n_steps)):
+        for _ in range(n_steps):
             for cmd in launches:
                 cmd.launch()
 

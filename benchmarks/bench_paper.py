@@ -1,0 +1,97 @@
+"""Speed of the coupled simulator on the paper's case: prints particle-steps per second, wall seconds per
+simulated second and, for a batch, cases per hour.
+
+    python benchmarks/bench_paper.py --device cuda:0 --balls 28 --cases 1 --sim-time 0.01
+    python benchmarks/bench_paper.py --device cpu --balls 28 --sim-time 0.0005
+
+The model is built exactly as ``warpdamp run`` builds it (80 hexagonal cells at the tip, acrylic balls,
+random drive), settled briefly, then timed over ``--sim-time`` after one untimed warm-up interval (kernel
+compilation and graph capture excluded).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+
+import numpy as np
+
+
+def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
+          settle: float = 0.001):
+    import warp as wp
+
+    import warpdamp
+    from warpdamp.api import build, settle as settle_fn, static_equilibrium
+    from warpdamp.solver import RecordBuffer, SolverRK4
+
+    wp.config.quiet = True
+    wp.init()
+    sweep = {"run.seed": list(range(1, cases + 1))} if cases > 1 else {}
+    cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
+                                "run": {"device": device, "duration": max(sim_time, 0.001), "settle_time": settle,
+                                        "record_rate": record_rate, "cuda_graph": graph}})
+    model, modal, infos = build(cfg, device)
+    state = model.state()
+    solver = SolverRK4(model, use_graph=graph)
+    settle_fn(model, state, solver, settle)
+    static_equilibrium(model, state, solver)
+    every = int(round(1.0 / (record_rate * model.dt)))
+    buf = RecordBuffer(model, 8)
+    # warm-up: compile, capture
+    solver.step(state, every)
+    buf.sample(solver, state, 0)
+    wp.synchronize_device(device)
+    n_int = max(1, int(round(sim_time / (every * model.dt))))
+    t0 = time.perf_counter()
+    for k in range(n_int):
+        solver.step(state, every)
+        buf.sample(solver, state, k % 8)
+    wp.synchronize_device(device)
+    wall = time.perf_counter() - t0
+    steps = n_int * every
+    sim = steps * model.dt
+    dev = wp.get_device(device)
+    out = {
+        "device": dev.name if dev.is_cuda else platform.processor() or "cpu",
+        "warp": wp.__version__, "balls_per_cell": balls, "cells_per_case": model.n_cells // cases,
+        "cases": cases, "particles": model.n_particles, "dt_s": model.dt, "steps": steps, "simulated_s": sim,
+        "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda),
+        "us_per_step": wall / steps * 1e6,
+        "particle_steps_per_s": model.n_particles * steps / wall,
+        "wall_s_per_simulated_s": wall / sim,
+        "wall_s_for_40s_record": 40.0 * wall / sim,
+        "cases_per_hour_40s": cases * 3600.0 / (40.0 * wall / sim),
+        "fill_fraction": float(np.mean(__import__("warpdamp.api", fromlist=["x"]).fill_fractions(model, state))),
+    }
+    return out
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--balls", type=int, default=28, help="balls per cell (paper: 6, 18, 28)")
+    p.add_argument("--cases", type=int, default=1, help="independent cases in one launch set")
+    p.add_argument("--sim-time", type=float, default=0.002, help="simulated time to time [s]")
+    p.add_argument("--no-cuda-graph", action="store_true")
+    p.add_argument("--json", help="append the result as a JSON line to this file")
+    a = p.parse_args(argv)
+    r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph)
+    print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
+          f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}")
+    print(f"  {r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
+          f"{r['us_per_step']:.2f} us/step")
+    print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
+    print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
+    print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")
+    if a.json:
+        with open(a.json, "a") as f:
+            f.write(json.dumps(r) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
