@@ -52,10 +52,10 @@ def test_catmull_rom_interpolates_samples_and_quadratics():
     t = np.linspace(0.02, 0.36, 301)  # interior: stencil inside the record
     q = lambda t: 3.0 - 2.0 * t + 7.0 * t**2  # noqa: E731
     np.testing.assert_allclose(interpolate_catmull_rom(q(np.arange(40) / fs), fs, t), q(t), rtol=1e-12)
-    # leading dims, and holding the end values beyond the record
+    # leading dims; zero outside the record (as the Warp kernel)
     two = np.stack([s, 2 * s])
     np.testing.assert_allclose(interpolate_catmull_rom(two, fs, t)[1], 2 * interpolate_catmull_rom(s, fs, t))
-    np.testing.assert_allclose(interpolate_catmull_rom(s, fs, [-1.0, 5.0]), [s[0], s[-1]])
+    np.testing.assert_allclose(interpolate_catmull_rom(s, fs, [-1e-3, 0.0, 0.39, 0.3901]), [0.0, s[0], s[-1], 0.0])
 
 
 def test_catmull_rom_frequency_response_against_projection():

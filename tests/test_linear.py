@@ -95,6 +95,21 @@ def test_steady_state_sine_matches_analytic_receptance(model):
     np.testing.assert_allclose(A, -(w**2) * 2 * R / 1j, rtol=2e-4)
 
 
+def test_free_decay_beyond_the_record(model):
+    fs = 4000.0
+    force = random_force(0.05, fs, band=(5.0, 1500.0), seed=8)
+    res = modal_response(model, Y_DRIVE, force, fs, Y_OUT)
+    t_end = (len(force) - 1) / fs
+    t_after = t_end + np.array([0.0, 1e-4, 3e-3, 0.02])
+    after = modal_response(model, Y_DRIVE, force, fs, Y_OUT, t_out=t_after)
+    x0 = np.r_[res.q[:, -1], res.qd[:, -1]]
+    n = model.n_modes
+    rhs = lambda t, x: np.r_[x[n:], -2 * model.zeta * model.omega * x[n:] - model.omega**2 * x[:n]]  # noqa: E731
+    sol = solve_ivp(rhs, (t_end, t_after[-1]), x0, t_eval=t_after, rtol=1e-12, atol=1e-16, method="DOP853")
+    np.testing.assert_allclose(after.q, sol.y[:n], rtol=1e-8, atol=1e-10 * np.abs(sol.y[:n]).max())
+    assert np.all(after.force[1:] == 0.0)
+
+
 def test_cases_are_independent_and_40s_is_fast(model):
     fs = 40000.0
     f2 = np.stack([random_force(0.1, fs, seed=s) for s in (0, 1)])

@@ -154,24 +154,20 @@ def sine_sweep(duration: float, fs: float, f_start: float, f_stop: float, amplit
 def stencil(n: int, t, fs_gen: float):
     """Interval index and fraction of times ``t`` on the grid ``k / fs_gen``, with the clamped sample indices.
 
-    Beyond the ends the sample indices are clamped to ``[0, n-1]`` (the Warp kernel does the same), so the
-    force holds its first / last value outside the record.
+    Inside the record the stencil indices ``k-1..k+2`` are clamped to ``[0, n-1]``, as the Warp kernel
+    (``kernels/excitation.py``) does; outside ``[0, (n-1)/fs_gen]`` the force is zero (``inside`` is False).
 
     Returns:
-        (idx, s): idx int64 shape (len(t), 4) indices of p_0..p_3; s [-] shape (len(t),) in [0, 1]
+        (idx, s, inside): idx int64 shape (len(t), 4) indices of p_0..p_3; s [-] shape (len(t),) in [0, 1);
+        inside bool shape (len(t),)
     """
     u = np.asarray(t, dtype=np.float64) * fs_gen
-    k = np.floor(u)
-    s = u - k
+    inside = (u >= 0.0) & (u <= n - 1)
+    k = np.floor(np.clip(u, 0.0, n - 1))
+    s = np.where(inside, np.clip(u, 0.0, n - 1) - k, 0.0)
     k = k.astype(np.int64)
-    # beyond the record: hold the end values
-    s = np.where(k < 0, 0.0, s)
-    k = np.maximum(k, 0)
-    last = k >= n - 1
-    s = np.where(last, 0.0, s)
-    k = np.minimum(k, n - 1)
     idx = np.clip(k[..., None] + np.arange(-1, 3), 0, n - 1)
-    return idx, s
+    return idx, s, inside
 
 
 def interpolate_catmull_rom(samples, fs_gen: float, t) -> np.ndarray:
@@ -183,7 +179,8 @@ def interpolate_catmull_rom(samples, fs_gen: float, t) -> np.ndarray:
         f(t) = \tfrac12\left[2p_1 + (p_2 - p_0)s + (2p_0 - 5p_1 + 4p_2 - p_3)s^2 + (3p_1 - p_0 - 3p_2 + p_3)s^3\right]
 
     It passes through the samples, is C1, reproduces quadratics exactly, and is an LTI filter of the sample
-    sequence with the frequency response :func:`catmull_rom_response`. Indices are clamped at the ends.
+    sequence with the frequency response :func:`catmull_rom_response`. Stencil indices are clamped at the
+    ends; outside ``[0, (n-1)/fs_gen]`` the value is zero, as in the Warp kernel.
 
     Args:
         samples: values at ``t_k = k / fs_gen``, shape (n,) or (..., n) (interpolated along the last axis)
@@ -195,10 +192,10 @@ def interpolate_catmull_rom(samples, fs_gen: float, t) -> np.ndarray:
     """
     samples = np.asarray(samples, dtype=np.float64)
     t = np.asarray(t, dtype=np.float64)
-    idx, s = stencil(samples.shape[-1], t.reshape(-1), fs_gen)
+    idx, s, inside = stencil(samples.shape[-1], t.reshape(-1), fs_gen)
     p = samples[..., idx]  # (..., n_t, 4)
     c = p @ CATMULL_ROM.T  # (..., n_t, 4) polynomial coefficients c_0..c_3
-    out = c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3]))
+    out = np.where(inside, c[..., 0] + s * (c[..., 1] + s * (c[..., 2] + s * c[..., 3])), 0.0)
     return out.reshape(samples.shape[:-1] + t.shape)
 
 

@@ -110,8 +110,8 @@ def modal_response(model, drive_y: float, force, fs: float, y_out, t_out=None,
         force: force samples at ``t_k = k / fs`` [N], shape (..., n); leading dims are independent cases
         fs: sample rate of ``force`` [Hz]
         y_out: sensor positions [m], shape (n_y,)
-        t_out: output times [s] (any, within or beyond the record; beyond the end the force holds its last
-            value); default: the sample times ``k / fs``
+        t_out: output times [s] (any; beyond the record the force is zero, as in the Warp kernel, and the
+            modes decay freely); default: the sample times ``k / fs``
         interp: "catmull_rom" (the solver's force, default) or "linear" (first-order hold)
 
     Returns:
@@ -145,17 +145,17 @@ def modal_response(model, drive_y: float, force, fs: float, y_out, t_out=None,
         zt = z
     else:
         t = np.asarray(t_out, dtype=np.float64).reshape(-1)
-        sidx, s = stencil(n, t, fs)
+        sidx, s, inside = stencil(n, t, fs)
         k = sidx[:, 1]
         c = force[..., sidx] @ basis.T  # (..., n_t, 4)
-        delta = s * h
-        Ed = exp_integrals(lam[:, None] * delta[None, :])  # (4, n_modes, n_t)
+        # beyond the record the force is zero: free decay from the last sample
+        delta = np.where(inside, s * h, np.maximum(t - (n - 1) * h, 0.0))
+        Ed = exp_integrals(lam[:, None] * (s * h)[None, :])  # (4, n_modes, n_t)
         powers = s[None, :] ** np.arange(1, 5)[:, None]  # (4, n_t): sigma^(m+1)
         w = Ed * powers[:, None, :] * h  # (4, n_modes, n_t)
-        forced = np.einsum("...tm,mit->...it", c, w) * g[:, None]
+        forced = np.where(inside, np.einsum("...tm,mit->...it", c, w) * g[:, None], 0.0)
         zt = np.exp(lam[:, None] * delta[None, :]) * z[..., k] + forced
-        # before t = 0 the beam is at rest
-        zt = np.where(t < 0.0, 0.0, zt)
+        zt = np.where(t < 0.0, 0.0, zt)  # at rest before t = 0
         f_t = interpolate_catmull_rom(force, fs, t) if interp == "catmull_rom" else _interp_linear(force, fs, t)
 
     q = zt.imag / wd[:, None]
@@ -169,5 +169,5 @@ def modal_response(model, drive_y: float, force, fs: float, y_out, t_out=None,
 
 
 def _interp_linear(samples, fs, t):
-    idx, s = stencil(samples.shape[-1], t, fs)
-    return samples[..., idx[:, 1]] * (1.0 - s) + samples[..., idx[:, 2]] * s
+    idx, s, inside = stencil(samples.shape[-1], t, fs)
+    return np.where(inside, samples[..., idx[:, 1]] * (1.0 - s) + samples[..., idx[:, 2]] * s, 0.0)
