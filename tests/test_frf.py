@@ -38,7 +38,8 @@ def eq24_accelerance(model, y_r, y_e, f):
     for i in range(model.n_modes):
         psi_r = model.shape(np.atleast_1d(y_r))[:, i : i + 1]
         psi_e = model.shape([y_e])[0, i]
-        out = out + psi_r * psi_e / (model.mass[i] * (model.omega[i] ** 2 - w**2 + 2j * model.zeta[i] * model.omega[i] * w))
+        den = model.mass[i] * (model.omega[i] ** 2 - w**2 + 2j * model.zeta[i] * model.omega[i] * w)
+        out = out + psi_r * psi_e / den
     return -(w**2) * out
 
 

@@ -13,6 +13,8 @@ from dataclasses import dataclass, asdict, fields
 
 import numpy as np
 
+from .modal_params import MIN_HALF_POWER_LINES
+
 
 @dataclass
 class ModeComparison:
@@ -60,9 +62,10 @@ def mode_table_markdown(rows, units: str = "g/N", title: str | None = None) -> s
     out.append(f"| Mode | f peak [Hz] | peak [{units}] | zeta half-power | lines | f fit [Hz] | zeta fit | note |")
     out.append("|---:|---:|---:|---:|---:|---:|---:|:---|")
     for r in rows:
-        note = f"< {4} lines: coarse" if r.coarse else ""
-        out.append(f"| {r.mode} | {_fmt(r.f_peak, '.2f')} | {_fmt(r.peak, '.4g')} | {_fmt(r.zeta_half_power, '.4f')} "
-                   f"| {_fmt(r.n_lines_half_power, '.1f')} | {_fmt(r.f_fit, '.2f')} | {_fmt(r.zeta_fit, '.4f')} | {note} |")
+        note = f"< {MIN_HALF_POWER_LINES} lines: coarse" if r.coarse else ""
+        out.append(f"| {r.mode} | {_fmt(r.f_peak, '.2f')} | {_fmt(r.peak, '.4g')} "
+                   f"| {_fmt(r.zeta_half_power, '.4f')} | {_fmt(r.n_lines_half_power, '.1f')} "
+                   f"| {_fmt(r.f_fit, '.2f')} | {_fmt(r.zeta_fit, '.4f')} | {note} |")
     return "\n".join(out) + "\n"
 
 
