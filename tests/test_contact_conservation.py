@@ -1,16 +1,17 @@
 """Conservation over many impacts of ten balls (r = 1.25 mm, random velocities of 0.2 m/s, no gravity).
 
-* e = 1, no friction, closed hexagonal cell (dt = 5e-7 s, see DT_ENERGY) (R = 3 mm, h = 25.4 mm): particle kinetic (translation and
-  spin) plus elastic contact energy stays constant to 1e-4 relative.
+* e = 1, no friction, closed hexagonal cell (R = 3 mm, h = 25.4 mm; dt = 5e-7 s, see DT_ENERGY):
+  particle kinetic (translation and spin) plus elastic contact energy constant to 1e-4 relative.
 * e = 0.9 with friction in the same cell: that energy plus the ledger's normal-damping and friction
   dissipation stays constant to 1e-4 relative (the dissipated powers are consistent with the forces).
+* a heaving, rocking rig cell with gravity: the energy balance including the ledger's cell work
+  (1e-4 of the work).
 * particle-particle contacts only (walls far away), e = 0.9, friction on, random spins: linear
   momentum and angular momentum about the origin (orbital plus spin I omega) conserved to 1e-10
   relative.
 """
 
 import numpy as np
-import pytest
 
 from warpdamp.builder import ContactParameters, ModelBuilder, RigMotion
 from warpdamp.geometry import fill_cell, hexagon_cell, rectangle_cell
@@ -108,12 +109,45 @@ def test_pair_contacts_conserve_momentum(device):
             + I_BALL * np.linalg.norm(w, axis=1).sum()
         return P, L, scale_p, scale_l, q
 
-    P0, L0, sp, sl, q0 = moments()
-    onsets = 0
+    P0, L0, sp, sl, _ = moments()
     for _ in range(60):
         solver.step(st, 50)
-        P, L, _, _, q = moments()
+        P, L, _, _, _ = moments()
         assert np.max(np.abs(P - P0)) <= 1e-10 * sp
         assert np.max(np.abs(L - L0)) <= 1e-10 * sl
     led = st.energy.numpy()[0]
     assert led[ENERGY_NAMES.index("normal_damping")] > 0.0 and led[ENERGY_NAMES.index("friction")] > 0.0
+
+
+def test_moving_rig_energy_ledger_closes(device):
+    """A rig cell heaving (A = 0.3 mm at 200 Hz) and rocking (0.02 rad at 200 Hz plus 1 rad/s), gravity
+    on, e = 0.9, friction on, 3 ms: particle kinetic + elastic + gravitational energy + dissipation
+    equals the work the cell does on the particles, -(W_cell_z + W_cell_moment) of the ledger (the
+    reactions' work), to 1e-4 of the work put in (observed ~1e-5). With 0.05 rad (side walls at up to
+    0.8 m/s) the balance errs by ~1e-3 at dt = 5e-7 s and by 6x less at dt / 2: RK4 error of the
+    impacts, not an inconsistency of the ledger."""
+    rig = RigMotion(amplitude=3e-4, frequency=200.0, theta_rate=1.0, theta_amplitude=0.02, theta_phase=0.3)
+    cp = ContactParameters(restitution_pp=0.9, restitution_pw=0.9)
+    rng = np.random.default_rng(5)
+    pos = fill_cell(HEX, R_BALL, N_BALLS, rng)
+    b = ModelBuilder(HEX)
+    b.add_rig_case(rig, [[0.0, 0.0]], [(pos, [R_BALL] * N_BALLS, [M_BALL] * N_BALLS)], cp)
+    g = np.array([0.0, 0.0, -9.80665])
+    model = b.finalize(device, dt=DT_ENERGY, gravity=tuple(g))
+    st = model.state()
+    solver = SolverRK4(model)
+    names = [ENERGY_NAMES.index(k) for k in ("normal_damping", "friction", "cell_heave_work", "cell_moment_work")]
+
+    def balance():
+        q, _, _, _, e = _sample(solver, st)
+        dn, df, wz, wm = st.energy.numpy()[0][names]
+        return e - M_BALL * np.sum(q @ g) + dn + df, -(wz + wm)
+
+    b0, _ = balance()
+    worst, work = 0.0, 0.0
+    for _ in range(300):
+        solver.step(st, 20)
+        bal, work = balance()
+        worst = max(worst, abs(bal - b0 - work))
+    assert work > 1e-7  # the cell pumps energy in (J)
+    assert worst <= 1e-4 * work

@@ -9,7 +9,6 @@ refined by a parabola through the three largest samples.
 
 import numpy as np
 import pytest
-import warp as wp
 
 import reference as ref
 from warpdamp.builder import ContactParameters, ModelBuilder, RigMotion

@@ -4,9 +4,12 @@ NumPy brute force of tests/reference.py: every pair and every wall of every cell
 Three rig cells in two cases with different materials: case 0 is tilted, heaving, oscillating and
 rotating (every RigMotion term non-zero), case 1 is tilted at rest. Particles are polydisperse
 (r = 0.9-1.4 mm, unequal densities) and placed in chains of overlapping neighbours
-(log-uniform overlaps 1e-9 to 1e-5 m) with some pressed into the walls, moving at ~0.1-1 m/s and
-spinning at ~200 rad/s; one pair has no slip at all. The states exercise every branch of the contact
-law (clipped normal force, Coulomb and viscous friction, no slip). Agreement: 1e-10 relative (with
+(log-uniform overlaps 1e-7 to 1e-5 m, none deeper than 2e-5 m; an overlap r_i + r_j - |p_j - p_i|
+of delta carries a rounding error of ~1e-18 m / delta from positions of ~1e-2 m, so much smaller
+overlaps could not be compared at 1e-10) with some pressed into the walls, moving at
+log-uniform 1e-4 to 1 m/s and spinning at 0.1 to 300 rad/s; one pair has no slip at all, one particle
+per cell leaves a wall at 1 m/s. The states exercise every branch of the contact law (clipped normal
+force, Coulomb and viscous friction, no slip). Agreement: 1e-10 relative (with
 an absolute floor of 1e-12 of the largest value of each quantity, for sums that cancel).
 """
 
@@ -30,7 +33,7 @@ CONTACTS = [ContactParameters(), ContactParameters(particle_youngs_modulus=3e9, 
                                                    wall_youngs_modulus=200e9, wall_poisson=0.29,
                                                    restitution_pp=0.5, restitution_pw=0.3,
                                                    friction_pp=0.3, friction_pw=0.6)]
-CELLS = [(0, 9), (0, 7), (1, 8)]  # (case, particle count)
+CELLS = [(0, 12), (0, 10), (1, 10)]  # (case, particle count)
 
 
 def _random_cell(rng, n):
@@ -41,19 +44,20 @@ def _random_cell(rng, n):
     walls = SHAPE.normals, SHAPE.offsets
     for i in range(n):
         for _ in range(10000):
-            if i == 0 or rng.random() < 0.25:
+            if i == 0 or (i > 1 and rng.random() < 0.25):  # particle 1 touches particle 0
                 # pressed into a random wall
                 k = rng.integers(len(walls[1]))
                 nk = walls[0][k]
                 lat = rng.uniform(-1.0, 1.0, 3) * np.array([1.5e-3, 1.5e-3, 1.0e-2])
-                cand = lat - (lat @ nk) * nk + (walls[1][k] - r[i] + 10 ** rng.uniform(-9, -5)) * nk
+                cand = lat - (lat @ nk) * nk + (walls[1][k] - r[i] + 10 ** rng.uniform(-7, -5)) * nk
             else:
                 j = rng.integers(i)
                 u = rng.normal(size=3)
                 u /= np.linalg.norm(u)
-                cand = x[j] + (r[i] + r[j] - 10 ** rng.uniform(-9, -5)) * u
+                cand = x[j] + (r[i] + r[j] - 10 ** rng.uniform(-7, -5)) * u
             gap = walls[1] - walls[0] @ cand
-            if np.all(gap > r[i] - 2e-5):
+            dist = np.linalg.norm(x[:i] - cand, axis=1)
+            if np.all(gap > r[i] - 2e-5) and np.all(dist > r[:i] + r[i] - 2e-5):
                 x[i] = cand
                 break
         else:
@@ -72,12 +76,22 @@ def scene(device):
         xb, r, m = _random_cell(rng, n)
         kin = ref.rig_kinematics(RIGS[case], t)
         p = xb @ ref.rot_x(kin[1]).T + np.array([0.0, 0.0, kin[0]])
-        v = rng.normal(scale=0.1, size=(n, 3))
-        v[rng.random(n) < 0.3] *= 10.0
-        w = rng.normal(scale=200.0, size=(n, 3))
+        v = rng.normal(size=(n, 3)) * 10 ** rng.uniform(-4.0, 0.0, (n, 1))  # 1e-4 to 1 m/s
+        w = rng.normal(size=(n, 3)) * 10 ** rng.uniform(-1.0, 2.5, (n, 1))  # 0.1 to 300 rad/s
         cells.append(dict(p=p, v=v, w=w, r=r, m=m, kin=kin, mat=ref.Materials.from_contact(CONTACTS[case]),
                           case=case))
         per_case[case].append(cells[-1])
+    # in every cell, the particle least pressed into a wall leaves it at 1 m/s (a clipped wall force)
+    for c in cells:
+        hits = []
+        for i in range(len(c["r"])):
+            for nb, d in zip(SHAPE.normals, SHAPE.offsets):
+                h = ref.wall_contact(c["p"][i], c["v"][i], c["w"][i], c["r"][i], c["m"][i], nb, d, *c["kin"],
+                                     c["mat"], 5e4)
+                if h is not None:
+                    hits.append((h["delta"], i, h["normal"]))
+        _, i, N = min(hits, key=lambda h: h[0])
+        c["v"][i] = -1.0 * N + 0.01 * rng.normal(size=3)
     # a pair without any slip: same velocity, no spin
     c0 = cells[0]
     c0["v"][1] = c0["v"][0]
