@@ -55,6 +55,71 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
     return wp.vec3d(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
 
 
+@wp.func
+def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                 pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
+                 kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+    """Contact of particle i with particle j (paper Eqs. 6, 16-18, 20-23): force [N] and torque [N m] on
+    i, and i's half of the pair's dissipated powers [W] (normal, friction) and elastic energy [J]."""
+    z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    d = pj - pi
+    dist2 = wp.dot(d, d)
+    reach = ri + rj
+    if dist2 >= reach * reach or dist2 <= _ZERO:
+        return z, z, _ZERO, _ZERO, _ZERO
+    dist = wp.sqrt(dist2)
+    delta = reach - dist
+    n = d / dist
+    m_star = mi * mj / (mi + mj)
+    kn = kn_factor * wp.sqrt(ri * rj / reach)
+    eta = alpha * wp.sqrt(m_star * kn)
+    ai = ri - _HALF * delta
+    aj = rj - _HALF * delta
+    v_rel = vi - vj + wp.cross(ai * wi + aj * wj, n)
+    delta_dot = wp.dot(v_rel, n)
+    fn = tsuji_normal_force(delta, delta_dot, kn, eta)
+    v_t = v_rel - delta_dot * n
+    ft = coulomb_friction(v_t, fn, mu, m_star, rate)
+    fc = ft - fn * n
+    pn = _HALF * (fn - kn * wp.pow(delta, wp.float64(1.5))) * delta_dot
+    pf = -_HALF * wp.dot(ft, v_t)
+    return fc, wp.cross(ai * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
+
+
+@wp.func
+def wall_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                 normal: wp.vec3d, offset: wp.float64, w: wp.float64, th: wp.float64, wd: wp.float64,
+                 thd: wp.float64, kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+    """Contact of a particle with one plane ``normal . x' <= offset`` of its cell (body frame), the cell
+    heaving by ``w`` [m] and rotated by ``th`` [rad] about x, with rates ``wd``, ``thd`` (paper Eqs.
+    8-14, 16, 19, 21-23). Returns the force [N] and torque [N m] on the particle, the vertical force [N]
+    and moment about x [N m] on the cell, the dissipated powers [W] and the elastic energy [J]."""
+    z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    cs = wp.cos(th)
+    sn = wp.sin(th)
+    rel = pi - wp.vec3d(_ZERO, _ZERO, w)
+    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
+    delta = ri - gap
+    if delta <= _ZERO:
+        return z, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
+    kw = kn_factor * wp.sqrt(ri)
+    eta = alpha * wp.sqrt(mi * kw)
+    n = rotate_x(normal, cs, sn)
+    arm = rel + gap * n  # contact point relative to the cell centre
+    v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
+    v_rel = vi + wp.cross(gap * wi, n) - v_wall
+    delta_dot = wp.dot(v_rel, n)
+    fn = tsuji_normal_force(delta, delta_dot, kw, eta)
+    v_t = v_rel - delta_dot * n
+    ft = coulomb_friction(v_t, fn, mu, mi, rate)
+    fc = ft - fn * n
+    # reaction on the cell: -fc at the contact point
+    fz = -fc[2]
+    mx = -(arm[1] * fc[2] - arm[2] * fc[1])
+    pn = (fn - kw * wp.pow(delta, wp.float64(1.5))) * delta_dot
+    return fc, wp.cross(gap * n, fc), fz, mx, pn, -wp.dot(ft, v_t), elastic_energy(delta, kw)
+
+
 @wp.kernel
 def eval_particle_forces(
     # Model:
@@ -99,86 +164,38 @@ def eval_particle_forces(
     pi = particle_q_in[i]
     vi = particle_qd_in[i]
     wi = particle_w_in[i]
-
-    kpp = case_contact[case, 0]
-    kpw = case_contact[case, 1]
-    alpha_pp = case_contact[case, 2]
-    alpha_pw = case_contact[case, 3]
-    mu_pp = case_contact[case, 4]
-    mu_pw = case_contact[case, 5]
-
     f = wp.vec3d(_ZERO, _ZERO, _ZERO)
     tq = wp.vec3d(_ZERO, _ZERO, _ZERO)
     p_normal = _ZERO
     p_friction = _ZERO
     u_elastic = _ZERO
-
-    # particle-particle (Eqs. 6, 16, 18, 20, 22)
     start = cell_particle_start[c]
-    count = cell_particle_count[c]
-    for k in range(count):
+    for k in range(cell_particle_count[c]):
         j = start + k
         if j != i:
-            rj = particle_radius[j]
-            d = particle_q_in[j] - pi
-            dist = wp.length(d)
-            delta = ri + rj - dist
-            if delta > _ZERO and dist > _ZERO:
-                n = d / dist
-                mj = particle_mass[j]
-                m_star = mi * mj / (mi + mj)
-                kn = kpp * wp.sqrt(ri * rj / (ri + rj))
-                eta = alpha_pp * wp.sqrt(m_star * kn)
-                ai = ri - _HALF * delta
-                aj = rj - _HALF * delta
-                v_rel = vi - particle_qd_in[j] + wp.cross(ai * wi + aj * particle_w_in[j], n)
-                delta_dot = wp.dot(v_rel, n)
-                fn = tsuji_normal_force(delta, delta_dot, kn, eta)
-                v_t = v_rel - delta_dot * n
-                ft = coulomb_friction(v_t, fn, mu_pp, m_star, friction_rate)
-                fc = ft - fn * n
-                f = f + fc
-                tq = tq + wp.cross(ai * n, fc)
-                p_normal = p_normal + _HALF * (fn - kn * wp.pow(delta, wp.float64(1.5))) * delta_dot
-                p_friction = p_friction - _HALF * wp.dot(ft, v_t)
-                u_elastic = u_elastic + _HALF * elastic_energy(delta, kn)
-
-    # particle-wall (Eqs. 8-14, 16, 19, 22): planes n.x' <= d in the cell's body frame
-    w = cell_kin_in[c, 0]
-    th = cell_kin_in[c, 1]
-    wd = cell_kin_in[c, 2]
-    thd = cell_kin_in[c, 3]
-    cs = wp.cos(th)
-    sn = wp.sin(th)
-    centre = wp.vec3d(_ZERO, _ZERO, w)
-    rel = pi - centre
-    body = rotate_x(rel, cs, -sn)
-    kw = kpw * wp.sqrt(ri)
-    eta_w = alpha_pw * wp.sqrt(mi * kw)
+            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
+                                             particle_w_in[j], particle_radius[j], particle_mass[j],
+                                             case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
+                                             friction_rate)
+            f = f + fc
+            tq = tq + tc
+            p_normal = p_normal + pn
+            p_friction = p_friction + pf
+            u_elastic = u_elastic + u
     fz_wall = _ZERO
     mx_wall = _ZERO
     for k in range(plane_offset.shape[0]):
-        gap = plane_offset[k] - wp.dot(plane_normal[k], body)
-        delta = ri - gap
-        if delta > _ZERO:
-            n = rotate_x(plane_normal[k], cs, sn)
-            arm = rel + gap * n  # contact point relative to the cell centre
-            v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
-            v_rel = vi + wp.cross(gap * wi, n) - v_wall
-            delta_dot = wp.dot(v_rel, n)
-            fn = tsuji_normal_force(delta, delta_dot, kw, eta_w)
-            v_t = v_rel - delta_dot * n
-            ft = coulomb_friction(v_t, fn, mu_pw, mi, friction_rate)
-            fc = ft - fn * n
-            f = f + fc
-            tq = tq + wp.cross(gap * n, fc)
-            # reaction on the cell: -fc at the contact point
-            fz_wall = fz_wall - fc[2]
-            mx_wall = mx_wall - (arm[1] * fc[2] - arm[2] * fc[1])
-            p_normal = p_normal + (fn - kw * wp.pow(delta, wp.float64(1.5))) * delta_dot
-            p_friction = p_friction - wp.dot(ft, v_t)
-            u_elastic = u_elastic + elastic_energy(delta, kw)
-
+        fc, tc, fz, mx, pn, pf, u = wall_contact(pi, vi, wi, ri, mi, plane_normal[k], plane_offset[k],
+                                                 cell_kin_in[c, 0], cell_kin_in[c, 1], cell_kin_in[c, 2],
+                                                 cell_kin_in[c, 3], case_contact[case, 1], case_contact[case, 3],
+                                                 case_contact[case, 5], friction_rate)
+        f = f + fc
+        tq = tq + tc
+        fz_wall = fz_wall + fz
+        mx_wall = mx_wall + mx
+        p_normal = p_normal + pn
+        p_friction = p_friction + pf
+        u_elastic = u_elastic + u
     particle_f_out[i] = f
     particle_t_out[i] = tq
     particle_reaction_out[i, 0] = fz_wall
