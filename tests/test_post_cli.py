@@ -130,3 +130,22 @@ def test_bad_input_gives_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "no /acquisition group" in err[1]
     assert main(["frf", str(empty), "--bands", "50-40"]) == 2
+
+
+def test_tables_text_forms():
+    from warpdamp.post.modal_params import ModeEstimate
+    from warpdamp.post.tables import compare_modes, comparison_csv, comparison_markdown, mode_table_csv, mode_table_markdown
+
+    test = [ModeEstimate(1, 45.0, 10.8, 0.031, 5.6, 45.1, 0.030), ModeEstimate(2, 240.0, 26.86, 0.020, 19.0)]
+    comp = [ModeEstimate(1, 45.0, 9.0, 0.030, 5.4, coarse=False), ModeEstimate(2, 241.5, 20.0, 0.021, 20.0)]
+    md = mode_table_markdown(test, title="test")
+    assert "| 1 | 45.00 | 10.8 | 0.0310 | 5.6 | 45.10 | 0.0300 |" in md
+    assert "| 2 | 240.00 | 26.86 | 0.0200 | 19.0 | - | - |" in md  # no fit: a dash, not 'nan'
+    assert mode_table_csv(test).splitlines()[0].startswith("mode,f_peak,peak,zeta_half_power")
+    cmp = compare_modes(test, comp)
+    assert cmp[1].df == pytest.approx(1.5) and cmp[1].dzeta_rel == pytest.approx(0.05)
+    assert cmp[0].dpeak_rel == pytest.approx(9.0 / 10.8 - 1)
+    assert "| 2 | 240.00 | 241.50 | +1.50 | 0.0200 | 0.0210 | +5.0 |" in comparison_markdown(cmp)
+    assert comparison_csv(cmp).splitlines()[0].endswith("df,dzeta_rel,dpeak_rel")
+    with pytest.raises(ValueError):
+        compare_modes(test, comp[:1])
