@@ -21,12 +21,12 @@ import numpy as np
 
 
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
-          settle: float = 0.001):
+          settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None):
     import warp as wp
 
     import warpdamp
     from warpdamp.api import build, settle as settle_fn, static_equilibrium
-    from warpdamp.solver import RecordBuffer, SolverRK4
+    from warpdamp.solver import RecordBuffer, SolverRK4, SolverSubcycle
 
     wp.config.quiet = True
     wp.init()
@@ -39,6 +39,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     solver = SolverRK4(model, use_graph=graph)
     settle_fn(model, state, solver, settle)
     static_equilibrium(model, state, solver)
+    if coupling == "subcycle":
+        solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph)
     every = int(round(1.0 / (record_rate * model.dt)))
     buf = RecordBuffer(model, 8)
     # warm-up: compile, capture
@@ -59,7 +61,9 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "device": dev.name if dev.is_cuda else platform.processor() or "cpu",
         "warp": wp.__version__, "balls_per_cell": balls, "cells_per_case": model.n_cells // cases,
         "cases": cases, "particles": model.n_particles, "dt_s": model.dt, "steps": steps, "simulated_s": sim,
-        "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda),
+        "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda), "coupling": coupling,
+        "subcycle_steps": n_sub if coupling == "subcycle" else None,
+        "lanes": getattr(solver, "lanes", None),
         "us_per_step": wall / steps * 1e6,
         "particle_steps_per_s": model.n_particles * steps / wall,
         "wall_s_per_simulated_s": wall / sim,
@@ -77,11 +81,16 @@ def main(argv=None):
     p.add_argument("--cases", type=int, default=1, help="independent cases in one launch set")
     p.add_argument("--sim-time", type=float, default=0.002, help="simulated time to time [s]")
     p.add_argument("--no-cuda-graph", action="store_true")
+    p.add_argument("--coupling", default="stage", choices=("stage", "subcycle"))
+    p.add_argument("--subcycle-steps", type=int, default=10)
+    p.add_argument("--lanes", type=int, help="threads per cell of the subcycled kernel on CUDA")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     a = p.parse_args(argv)
-    r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph)
+    r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
+              n_sub=a.subcycle_steps, lanes=a.lanes)
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
-          f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}")
+          f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
+          f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes)" if r["subcycle_steps"] else ""))
     print(f"  {r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")

@@ -15,7 +15,7 @@ import tempfile
 import numpy as np
 
 
-def record(device: str, graph: bool, path: str):
+def record(device: str, graph: bool, path: str, coupling: str = "stage"):
     import h5py
 
     import warpdamp
@@ -24,7 +24,7 @@ def record(device: str, graph: bool, path: str):
         "cells": {"layout": "list", "positions": [0.80, 0.82, 0.84, 0.846]},
         "particles": {"per_cell": 18},
         "run": {"duration": 0.004, "settle_time": 0.002, "device": device, "cuda_graph": graph,
-                "record_rate": 20000.0},
+                "record_rate": 20000.0, "coupling": coupling},
     })
     warpdamp.run(cfg, path, progress=False)
     with h5py.File(path) as f:
@@ -36,10 +36,14 @@ def main(argv=None):
     p.add_argument("--json")
     a = p.parse_args(argv)
     tmp = tempfile.mkdtemp()
-    runs = {name: record(dev, g, os.path.join(tmp, f"{name}.h5"))
-            for name, dev, g in (("cpu", "cpu", False), ("cuda_graph", "cuda:0", True), ("cuda_eager", "cuda:0", False))}
+    runs = {name: record(dev, g, os.path.join(tmp, f"{name}.h5"), cp)
+            for name, dev, g, cp in (("cpu", "cpu", False, "stage"), ("cuda_graph", "cuda:0", True, "stage"),
+                                     ("cuda_eager", "cuda:0", False, "stage"),
+                                     ("cpu_subcycle", "cpu", False, "subcycle"),
+                                     ("cuda_subcycle", "cuda:0", True, "subcycle"))}
     out = {}
-    for a_name, b_name in (("cuda_graph", "cuda_eager"), ("cuda_graph", "cpu")):
+    for a_name, b_name in (("cuda_graph", "cuda_eager"), ("cuda_graph", "cpu"), ("cuda_subcycle", "cpu_subcycle"),
+                           ("cuda_subcycle", "cuda_graph")):
         A, B = runs[a_name], runs[b_name]
         dv = float(np.max(np.abs(A["v"] - B["v"])) / np.max(np.abs(B["v"])))
         de = {k: float(np.max(np.abs(A[k] - B[k])) / max(np.max(np.abs(B[k])), 1e-300))

@@ -1,9 +1,8 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
-# unpack Warp, install warpdamp, run the test suite on cuda:0, the device agreement checks and the
-# benchmarks; results under $OUT.  Usage: bash benchmarks/gpu_run.sh [quick|full]
+# unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [bench|check|tests|all]...
 set -u
-mode=${1:-full}
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
 mkdir -p "$OUT" /tmp/w
@@ -20,11 +19,26 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
-python3 "$B" --device cuda:0 --balls 28 --sim-time 0.005 --json "$OUT/bench.jsonl" 2>&1 | grep -v '^Module' | tee -a "$OUT/bench.txt"
-python3 "$B" --device cuda:0 --balls 28 --sim-time 0.002 --no-cuda-graph --json "$OUT/bench.jsonl" 2>&1 | grep -v '^Module' | tee -a "$OUT/bench.txt"
-python3 "$B" --device cuda:0 --balls 28 --cases 16 --sim-time 0.005 --json "$OUT/bench.jsonl" 2>&1 | grep -v '^Module' | tee -a "$OUT/bench.txt"
-[ "$mode" = quick ] && exit 0
-python3 "$repo/benchmarks/check_devices.py" --json "$OUT/check_devices.json" 2>&1 | grep -v '^Module' | tee "$OUT/check_devices.txt"
-python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-  "$repo/tests/test_beam_solver.py" "$repo/tests/test_ledger.py" $(ls "$repo"/tests/test_contact*.py "$repo"/tests/test_kernels_bruteforce.py 2>/dev/null) \
-  2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt"
+bench() { python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
+for what in "${@:-all}"; do
+  case $what in
+  bench|all)
+    bench --balls 28 --sim-time 0.002
+    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 10
+    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 20
+    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 16
+    bench --balls 28 --cases 16 --sim-time 0.01 --coupling subcycle --subcycle-steps 10
+    bench --balls 28 --cases 16 --sim-time 0.01 --coupling subcycle --subcycle-steps 10 --lanes 8
+    ;;
+  esac
+  case $what in
+  check|all)
+    python3 "$repo/benchmarks/check_devices.py" --json "$OUT/check_devices.json" 2>&1 | grep -v '^Module' | tail -8 | tee "$OUT/check_devices.txt" ;;
+  esac
+  case $what in
+  tests|all)
+    python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_beam_solver.py" "$repo/tests/test_ledger.py" "$repo"/tests/test_contact*.py \
+      "$repo/tests/test_kernels_bruteforce.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;
+  esac
+done

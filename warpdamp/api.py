@@ -271,6 +271,14 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         writer.static("particles", "fill_fraction", ff, "-", definition="packed-bed height / cell height")
         writer.static("particles", "initial_positions", state.particle_q.numpy()[: model.n_particles], "m")
         bare = model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
+        if run_c["coupling"] == "subcycle" and not bare:
+            from .solver import SolverSubcycle
+
+            solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
+                                    use_graph=run_c["cuda_graph"])
+            summary["coupling"] = f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes)"
+        else:
+            summary["coupling"] = "stage"
         t1 = _time.perf_counter()
         if bare:
             _record_bare_beam(writer, model, modal, c, psi_s)

@@ -92,6 +92,9 @@ SCHEMA = {
         "gravity": (9.80665, _NONNEG),  # [m/s^2] along -z
         "bare_beam_exact": (True, bool),  # bare beam: exact linear modal integration (no RK4)
         "cuda_graph": (True, bool),  # on CUDA, replay the steps between recorder samples as a graph
+        "coupling": ("stage", ("stage", "subcycle")),  # beam-particle coupling: every RK stage (reference)
+        "subcycle_steps": (10, _POS),  # [-] coupling "subcycle": particle steps per beam update
+        "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per cell (0: automatic)
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
@@ -202,6 +205,12 @@ def _cross_checks(c: dict):
     ratio = 1.0 / (run["record_rate"] * run["dt"])
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ConfigError("run.record_rate", f"1/(record_rate dt) must be a whole number of steps, got {ratio:g}")
+    if run["coupling"] == "subcycle":
+        if int(run["subcycle_steps"]) != run["subcycle_steps"] or round(ratio) % int(run["subcycle_steps"]):
+            raise ConfigError("run.subcycle_steps", f"must be a whole divisor of the {round(ratio)} steps "
+                              "between recorder samples")
+        if c["rig"]["enabled"]:
+            raise ConfigError("run.coupling", "\"subcycle\" needs the beam (rig runs use \"stage\")")
     if c["output"]["acquisition_rate"] > run["record_rate"]:
         raise ConfigError("output.acquisition_rate", "must not exceed run.record_rate")
     if c["cells"]["layout"] == "list" and not c["cells"]["positions"]:

@@ -87,14 +87,15 @@ def patch_layout(circumradius: float, columns: int, rows: int, tip_y: float, x_c
 
 
 def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Generator, candidates: int = 4000,
-              key: str = "particles.per_cell") -> np.ndarray:
+              key: str = "particles.per_cell", attempts: int = 20) -> np.ndarray:
     """Place ``count`` balls of ``radius`` [m] in ``shape`` without overlap by random sequential
     deposition: for each ball, ``candidates`` random (x', y') positions are tried and the one where a
     ball dropped from above comes to rest lowest (on the floor or on earlier balls) is kept. The result
     is a loose random bed that a short dynamic settle under gravity compacts.
 
-    Returns positions [m] in the cell frame, shape (count, 3). Raises :class:`ConfigError` (naming
-    ``key``) when the balls do not fit.
+    Returns positions [m] in the cell frame, shape (count, 3). Near the packing limit a deposition can
+    jam; up to ``attempts`` fresh depositions are tried before :class:`ConfigError` (naming ``key``)
+    says that the balls do not fit.
     """
     r = float(radius)
     if 2.0 * r > 2.0 * shape.inscribed_radius() or 2.0 * r > shape.height:
@@ -105,6 +106,15 @@ def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Genera
     side = np.abs(shape.normals[:, 2]) < 0.5
     ns, ds = shape.normals[side][:, :2], shape.offsets[side] - r
     ext = float(np.max(ds)) * 2.0
+    for attempt in range(attempts):
+        pos = _deposit(count, r, floor, top, ns, ds, ext, rng, candidates)
+        if pos is not None:
+            return pos
+    raise ConfigError(key, f"{count} balls of radius {r:g} m do not fit in the cell "
+                      f"({attempts} random depositions left balls above the lid)")
+
+
+def _deposit(count, r, floor, top, ns, ds, ext, rng, candidates):
     pos = np.zeros((count, 3))
     for b in range(count):
         xy = rng.uniform(-ext, ext, size=(candidates, 2))
@@ -118,8 +128,7 @@ def fill_cell(shape: CellShape, radius: float, count: int, rng: np.random.Genera
             z = np.maximum(z, np.max(np.where(d2 < (2.0 * r) ** 2, rest, -np.inf), axis=1))
         best = int(np.argmin(z))
         if z[best] > top + 1e-12:
-            raise ConfigError(key, f"{count} balls of radius {r:g} m do not fit in the cell "
-                              f"(ball {b + 1} would rest above the lid)")
+            return None
         pos[b] = (xy[best, 0], xy[best, 1], z[best])
     return pos
 

@@ -171,3 +171,164 @@ def set_particle_state(state: State, q=None, qd=None, w=None):
         if val is not None and len(val):
             wp.copy(arr, wp.array(np.asarray(val, dtype=np.float64).reshape(-1, 3), dtype=wp.vec3d, device=arr.device))
     state.sync_stage()
+
+
+def foh_propagator(omega, zeta, interval: float) -> np.ndarray:
+    """Exact first-order-hold discretisation of q'' + 2 zeta omega q' + omega^2 q = u(t) over ``interval``
+    [s] with u linear between its end values: ``x1 = Phi x0 + Gamma_0 u0 + Gamma_1 u1``, x = (q, q').
+    Returns (..., 8): Phi row-major (4), Gamma_0 (2), Gamma_1 (2)."""
+    from scipy.linalg import expm
+
+    om = np.asarray(omega, dtype=np.float64)
+    ze = np.broadcast_to(np.asarray(zeta, dtype=np.float64), om.shape)
+    out = np.zeros(om.shape + (8,))
+    h = float(interval)
+    for idx in np.ndindex(om.shape):
+        M = np.zeros((4, 4))
+        M[0, 1] = 1.0
+        M[1, 0] = -om[idx] ** 2
+        M[1, 1] = -2.0 * ze[idx] * om[idx]
+        M[1, 2] = 1.0
+        M[2, 3] = 1.0 / h
+        E = expm(M * h)
+        phi, ga, gb = E[:2, :2], E[:2, 2], E[:2, 3]
+        out[idx] = np.concatenate([phi.ravel(), ga - gb, gb])
+    return out
+
+
+class SolverSubcycle:
+    """Subcycled coupling (an option; :class:`SolverRK4` is the reference): the beam is advanced exactly
+    once every ``n_sub`` particle steps under the interval-mean cell loads, and the particles take
+    ``n_sub`` RK4 steps inside one launch against the cells' Taylor-predicted motion
+    (:mod:`warpdamp.kernels.subcycle`). Beam cases only.
+
+    Args:
+        model: the model (all cases of kind beam)
+        n_sub: particle steps per coupling interval
+        lanes: threads per cell block on CUDA (default: 32 for up to 16 cases of 80 cells, else 8); 1 on
+            the CPU
+        use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
+    """
+
+    def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True):
+        from .kernels.subcycle import INTERVAL_COLUMNS, SLOT_COLUMNS
+
+        if np.any(model.host["case_kind"] != 0):
+            raise ValueError("subcycled coupling needs beam cases (rig cases use the per-stage solver)")
+        self.model = model
+        self.n_sub = int(n_sub)
+        if self.n_sub < 1:
+            raise ValueError("subcycle steps must be >= 1")
+        cuda = model.device.is_cuda
+        if lanes is None:
+            lanes = (32 if model.n_cells <= 1280 else 8) if cuda else 1
+        self.lanes = int(lanes) if cuda else 1
+        self.use_graph = bool(use_graph) and cuda
+        self._reference = SolverRK4(model, use_graph=False)
+        d = model.device
+        counts = model.host["cell_particle_count"]
+        self.slots_per_particle = int((counts.max() if len(counts) else 0) + model.host["shape"].n_planes)
+        n = max(model.n_particles, 1)
+        self.slot = wp.zeros((n * self.slots_per_particle, SLOT_COLUMNS), dtype=wp.float64, device=d)
+        self.particle_int = wp.zeros((n, INTERVAL_COLUMNS), dtype=wp.float64, device=d)
+        self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
+        self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
+        self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
+        h = model.host
+        prop = foh_propagator(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt)
+        self.propagator = wp.array(prop, dtype=wp.float64, device=d)
+        self._dt = wp.float64(model.dt)
+        self._g = wp.vec3d(*model.gravity)
+        self._graphs = {}
+        self._ready = set()
+
+    def evaluate(self, state: State):
+        """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`)."""
+        wp.copy(state.stage_mq, state.modal_q)
+        wp.copy(state.stage_mqd, state.modal_qd)
+        self._reference.evaluate(state)
+
+    def initialize(self, state: State):
+        """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
+        from .kernels.subcycle import cell_predictor
+
+        m = self.model
+        h = m.host
+        self.evaluate(state)
+        load = np.zeros((m.n_cases, m.n_modes))
+        if m.n_cells:
+            cl = state.cell_load.numpy()[: m.n_cells]
+            psi = h["cell_psi"] * cl[:, :1] + (h["cell_dpsi"] * cl[:, 1:2] if m.moment_feedback else 0.0)
+            np.add.at(load, h["cell_case"], psi)
+        t = float(state.step.numpy()[0]) * m.dt
+        from .drive import interpolate_catmull_rom
+
+        f = np.array([float(interpolate_catmull_rom(s, m.drive_rate, np.array([t]))[0])
+                      for s in m.drive_samples.numpy()])
+        q, qd = state.modal_q.numpy(), state.modal_qd.numpy()
+        om, ze, ms = h["modal_omega"], h["modal_zeta"], h["modal_mass"]
+        qdd = (h["drive_psi"] * f[:, None] + load) / ms - 2 * ze * om * qd - om**2 * q
+        self.modal_qdd.assign(qdd)
+        if m.n_cells:
+            wp.launch_tiled(cell_predictor, dim=[m.n_cells], inputs=[m.cell_case, m.cell_psi, m.cell_dpsi,
+                            state.modal_q, state.modal_qd, self.modal_qdd], outputs=[self.cell_coef],
+                            block_dim=32, device=m.device)
+        self._ready.add(id(state))
+
+    def _interval(self, state: State):
+        from .kernels.subcycle import (
+            cell_predictor,
+            energy_interval,
+            modal_interval,
+            reduce_cell_intervals,
+            subcycle_particles,
+        )
+
+        m = self.model
+        if m.n_particles:
+            wp.launch(subcycle_particles, dim=m.n_cells * self.lanes,
+                      inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
+                              m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
+                              m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub, self.lanes,
+                              self.slots_per_particle, self.cell_coef],
+                      outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
+                               state.stage_w, state.acc_q, state.acc_qd, state.acc_w, self.slot, self.particle_int],
+                      block_dim=self.lanes, device=m.device)
+        if m.n_cells:
+            wp.launch_tiled(reduce_cell_intervals, dim=[m.n_cells],
+                            inputs=[m.cell_particle_start, m.cell_particle_count, self.particle_int],
+                            outputs=[self.cell_int], block_dim=32, device=m.device)
+        wp.launch_tiled(modal_interval, dim=[m.n_cases, m.n_modes],
+                        inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
+                                m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
+                                wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
+                                self.propagator, wp.float64(self.n_sub * m.dt), state.step, self._dt, self.cell_int],
+                        outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.mode_power],
+                        block_dim=32, device=m.device)
+        wp.launch_tiled(energy_interval, dim=[m.n_cases],
+                        inputs=[m.case_cell_start, m.case_cell_count, self.n_sub, self.cell_int, state.mode_power],
+                        outputs=[state.energy, state.step], block_dim=32, device=m.device)
+        if m.n_cells:
+            wp.launch_tiled(cell_predictor, dim=[m.n_cells], inputs=[m.cell_case, m.cell_psi, m.cell_dpsi,
+                            state.modal_q, state.modal_qd, self.modal_qdd], outputs=[self.cell_coef],
+                            block_dim=32, device=m.device)
+
+    def step(self, state: State, n_steps: int = 1):
+        """Advance by ``n_steps`` particle steps (a multiple of ``n_sub``)."""
+        n_steps = int(n_steps)
+        if n_steps % self.n_sub:
+            raise ValueError(f"subcycled solver: {n_steps} steps is not a multiple of {self.n_sub}")
+        if id(state) not in self._ready:
+            self.initialize(state)
+        n_int = n_steps // self.n_sub
+        if self.use_graph and n_int > 1:
+            key = (id(state), n_int)
+            if key not in self._graphs:
+                with wp.ScopedCapture(device=self.model.device) as capture:
+                    for _ in range(n_int):
+                        self._interval(state)
+                self._graphs[key] = capture.graph
+            wp.capture_launch(self._graphs[key])
+            return
+        for _ in range(n_int):
+            self._interval(state)

@@ -1,0 +1,49 @@
+"""The subcycled coupling against the per-stage RK4 reference, and its FOH modal propagator against
+the analytic free and forced response of a mode."""
+
+import numpy as np
+import pytest
+
+import warpdamp
+from warpdamp.api import build, settle, static_equilibrium
+from warpdamp.solver import SolverRK4, SolverSubcycle, foh_propagator
+
+
+def test_foh_propagator_is_exact_for_a_mode():
+    om, ze, h = 2 * np.pi * 50.0, 0.02, 1e-4
+    P = foh_propagator(np.array([om]), np.array([ze]), h)[0]
+    phi = P[:4].reshape(2, 2)
+    wd = om * np.sqrt(1 - ze**2)
+    # free decay from q = 1: q(h) = e^{-ze om h}(cos wd h + ze om / wd sin wd h)
+    q_free = np.exp(-ze * om * h) * (np.cos(wd * h) + ze * om / wd * np.sin(wd * h))
+    assert phi[0, 0] == pytest.approx(q_free, rel=1e-12)
+    # constant unit load per mass from rest: q(h) = (1 - free decay) / om^2
+    assert P[4] + P[6] == pytest.approx((1 - q_free) / om**2, rel=1e-9)
+
+
+def _run(solver_kind, n_sub=1, steps=3000):
+    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.82, 0.84]},
+                                "particles": {"per_cell": 6},
+                                "run": {"duration": 0.01, "settle_time": 0.002}})
+    model, _, _ = build(cfg, "cpu")
+    st = model.state()
+    ref = SolverRK4(model)
+    settle(model, st, ref, 0.002)
+    static_equilibrium(model, st, ref)
+    solver = ref if solver_kind == "stage" else SolverSubcycle(model, n_sub=n_sub)
+    solver.step(st, steps)
+    return st.modal_q.numpy().copy(), st.energy.numpy()[0].copy()
+
+
+def test_subcycle_converges_to_the_per_stage_reference():
+    q_ref, e_ref = _run("stage")
+    scale = np.max(np.abs(q_ref))
+    errors = []
+    for n in (1, 5, 10):
+        q, e = _run("subcycle", n)
+        errors.append(np.max(np.abs(q - q_ref)) / scale)
+        assert e[0] == pytest.approx(e_ref[0], rel=5e-3)  # drive work
+        assert e[2] + e[3] == pytest.approx(e_ref[2] + e_ref[3], rel=0.1)  # particle dissipation
+    assert errors[0] < 1e-4
+    assert errors[2] < 2e-3
+    assert errors[0] < errors[2]
