@@ -19,21 +19,19 @@ nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | 
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
-bench() { python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
+bench() { timeout 150 python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
 for what in "${@:-all}"; do
   case $what in
   bench|all)
     bench --balls 28 --sim-time 0.002
-    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 10
-    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 20
-    bench --balls 28 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 16
-    bench --balls 28 --cases 16 --sim-time 0.01 --coupling subcycle --subcycle-steps 10
-    bench --balls 28 --cases 16 --sim-time 0.01 --coupling subcycle --subcycle-steps 10 --lanes 8
+    for lanes in 16 32 8; do bench --balls 28 --sim-time 0.05 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
+    bench --balls 28 --sim-time 0.05 --coupling subcycle --subcycle-steps 20 --lanes 16
+    for lanes in 16 4; do bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
     ;;
   esac
   case $what in
   check|all)
-    python3 "$repo/benchmarks/check_devices.py" --json "$OUT/check_devices.json" 2>&1 | grep -v '^Module' | tail -8 | tee "$OUT/check_devices.txt" ;;
+    timeout 300 python3 "$repo/benchmarks/check_devices.py" --json "$OUT/check_devices.json" 2>&1 | grep -v '^Module' | tail -8 | tee "$OUT/check_devices.txt" ;;
   esac
   case $what in
   tests|all)
