@@ -73,7 +73,12 @@ P_SLOTS = wp.constant(32)
 _SH_ROWS = wp.constant(64)
 
 
-@wp.kernel
+#: most threads per block of :func:`subcycle_particles` (32 particle segments of up to 16 lanes); the
+#: bound lets the compiler keep the float64 contact code within 128 registers per thread
+MAX_BLOCK = 512
+
+
+@wp.kernel(launch_bounds=MAX_BLOCK)
 def subcycle_particles(
     # Model:
     particle_radius: wp.array[wp.float64],

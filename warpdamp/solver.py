@@ -205,7 +205,7 @@ class SolverSubcycle:
     Args:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
-        lanes: threads per particle on CUDA (a power of 2 up to 32; default 16 for up to 16 cases of 80
+        lanes: threads per particle on CUDA (a power of 2 up to 16; default 16 for up to 16 cases of 80
             cells, else 4); a cell's block has 32 x lanes threads. The CPU runs one thread per cell.
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
     """
@@ -222,8 +222,8 @@ class SolverSubcycle:
         cuda = model.device.is_cuda
         if lanes is None:
             lanes = 16 if model.n_cells <= 1280 else 4
-        if int(lanes) not in (1, 2, 4, 8, 16, 32):
-            raise ValueError("lanes must be a power of 2 from 1 to 32")
+        if int(lanes) not in (1, 2, 4, 8, 16):
+            raise ValueError("lanes must be a power of 2 from 1 to 16")
         self.lanes = int(lanes) if cuda else 1
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
