@@ -23,7 +23,7 @@ bench() { timeout 150 python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@
 for what in "${@:-all}"; do
   case $what in
   bench|all)
-    [ -n "${STAGE:-1}" ] && bench --balls 28 --sim-time 0.002
+    [ -n "${STAGE-1}" ] && bench --balls 28 --sim-time 0.002
     for lanes in 16 8; do bench --balls 28 --sim-time 0.05 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
     for lanes in 16 4; do bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
     ;;
