@@ -24,6 +24,8 @@ from .modal import rk4_next_c, rk4_weight
 
 wp.set_module_options({"enable_backward": False})
 
+#: values per interaction slot: force (3), torque (3), F_z, M_x, P_normal, P_friction, U_elastic
+SLOT_COLUMNS = 11
 #: columns of the per-particle interval integrals: int F_z dt [N s], int M_x dt [N m s], dissipated
 #: normal and friction energy [J], elastic energy at the interval end [J], int F_z w_d dt [J],
 #: int M_x theta_d dt [J]
@@ -52,33 +54,7 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
-_SHFL_DOWN = """
-#if defined(__CUDA_ARCH__)
-return __shfl_down_sync(0xffffffffu, x, offset, width);
-#else
-return x;
-#endif
-"""
-
-
-@wp.func_native(_SHFL_DOWN)
-def shfl_down(x: wp.float64, offset: wp.int32, width: wp.int32) -> wp.float64:
-    """``x`` of the lane ``offset`` above within segments of ``width`` lanes (CUDA); identity on the CPU."""
-    ...
-
-
-#: particles per cell the subcycled kernel holds in shared memory
-P_SLOTS = wp.constant(32)
-#: rows of the double-buffered shared stage state (2 * P_SLOTS)
-_SH_ROWS = wp.constant(64)
-
-
-#: most threads per block of :func:`subcycle_particles` (32 particle segments of up to 16 lanes); the
-#: bound lets the compiler keep the float64 contact code within 128 registers per thread
-MAX_BLOCK = 512
-
-
-@wp.kernel(launch_bounds=MAX_BLOCK)
+@wp.kernel
 def subcycle_particles(
     # Model:
     particle_radius: wp.array[wp.float64],
@@ -95,6 +71,7 @@ def subcycle_particles(
     dt: wp.float64,
     n_sub: wp.int32,
     lanes: wp.int32,
+    slots_per_particle: wp.int32,
     # State in:
     cell_coef_in: wp.array2d[wp.float64],
     # State (in place):
@@ -107,28 +84,25 @@ def subcycle_particles(
     acc_q: wp.array[wp.vec3d],
     acc_qd: wp.array[wp.vec3d],
     acc_w: wp.array[wp.vec3d],
+    slot: wp.array2d[wp.float64],
     # Out:
     particle_int_out: wp.array2d[wp.float64],
 ):
-    """``n_sub`` RK4 steps of the particles of one cell per thread block (launch_tiled over cells).
+    """``n_sub`` RK4 steps of the particles of cell ``tid // lanes``, lane ``tid % lanes``.
 
     ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
-    the interval start. The block holds the cell's stage state in shared memory (double-buffered); each
-    particle owns a segment of ``lanes`` threads that split its partners (the other particles in index
-    order, then the planes), reduce them by warp shuffles and advance the particle. On the CPU a block is
-    one thread that does all of it in the same order.
+    the interval start. Every (particle, partner) pair of the cell is one slot, partners being the
+    other particles (in index order) and then the planes; slots are computed in parallel, then each
+    particle sums its slots in order (the same order as ``eval_particle_forces``) and is advanced.
     """
-    c, t = wp.tid()
-    nb = wp.block_dim()
-    L = wp.min(lanes, nb)
-    n_groups = nb / L
-    g = t / L
-    ln = t - g * L
-    n_iter = (P_SLOTS + n_groups - 1) / n_groups
+    tid = wp.tid()
+    c = tid / lanes
+    lane = tid - c * lanes
     case = cell_case[c]
     start = cell_particle_start[c]
     count = cell_particle_count[c]
     n_planes = plane_offset.shape[0]
+    n_int = count + n_planes
     kpp = case_contact[case, 0]
     kpw = case_contact[case, 1]
     a_pp = case_contact[case, 2]
@@ -144,32 +118,55 @@ def subcycle_particles(
     zero = wp.float64(0.0)
     half = wp.float64(0.5)
     h6 = dt / wp.float64(6.0)
-    sh = wp.tile_zeros(shape=(_SH_ROWS, 9), dtype=wp.float64, storage="shared")
-    for p in range(t, count, nb):
-        i = start + p
-        x = q_stage[i]
-        v = qd_stage[i]
-        w = w_stage[i]
-        for k in range(3):
-            sh[p, k] = x[k]
-            sh[p, 3 + k] = v[k]
-            sh[p, 6 + k] = w[k]
+    for p in range(lane, count, lanes):
         for k in range(INTERVAL_COLUMNS):
-            particle_int_out[i, k] = zero
-    block_sync()
-    cur = int(0)
+            particle_int_out[start + p, k] = zero
     for step in range(n_sub):
         for s in range(4):
             tau = (wp.float64(step) + stage_c(s)) * dt
-            cw_t = cw + (cwd + half * cwdd * tau) * tau
-            cwd_t = cwd + cwdd * tau
-            cth_t = cth + (cthd + half * cthdd * tau) * tau
-            cthd_t = cthd + cthdd * tau
-            nxt = P_SLOTS - cur
+            w = cw + (cwd + half * cwdd * tau) * tau
+            wd = cwd + cwdd * tau
+            th = cth + (cthd + half * cthdd * tau) * tau
+            thd = cthd + cthdd * tau
+            for sl in range(lane, count * n_int, lanes):
+                p = sl / n_int
+                k = sl - p * n_int
+                i = start + p
+                row = i * slots_per_particle + k
+                fc = wp.vec3d(zero, zero, zero)
+                tc = wp.vec3d(zero, zero, zero)
+                fz = zero
+                mx = zero
+                pn = zero
+                pf = zero
+                u = zero
+                if k < count:
+                    if k != p:
+                        j = start + k
+                        fc, tc, pn, pf, u = pair_contact(q_stage[i], qd_stage[i], w_stage[i], particle_radius[i],
+                                                         particle_mass[i], q_stage[j], qd_stage[j], w_stage[j],
+                                                         particle_radius[j], particle_mass[j], kpp, a_pp, mu_pp,
+                                                         friction_rate)
+                else:
+                    kp = k - count
+                    fc, tc, fz, mx, pn, pf, u = wall_contact(q_stage[i], qd_stage[i], w_stage[i], particle_radius[i],
+                                                             particle_mass[i], plane_normal[kp], plane_offset[kp],
+                                                             w, th, wd, thd, kpw, a_pw, mu_pw, friction_rate)
+                slot[row, 0] = fc[0]
+                slot[row, 1] = fc[1]
+                slot[row, 2] = fc[2]
+                slot[row, 3] = tc[0]
+                slot[row, 4] = tc[1]
+                slot[row, 5] = tc[2]
+                slot[row, 6] = fz
+                slot[row, 7] = mx
+                slot[row, 8] = pn
+                slot[row, 9] = pf
+                slot[row, 10] = u
+            block_sync()
             b = rk4_weight(s)
-            for it in range(n_iter):
-                p = g + it * n_groups
-                active = p < count
+            for p in range(lane, count, lanes):
+                i = start + p
                 f = wp.vec3d(zero, zero, zero)
                 tq = wp.vec3d(zero, zero, zero)
                 fz = zero
@@ -177,102 +174,54 @@ def subcycle_particles(
                 pn = zero
                 pf = zero
                 u = zero
-                i = start + p
-                if active:
-                    ri = particle_radius[i]
-                    mi = particle_mass[i]
-                    r = cur + p
-                    pi = wp.vec3d(sh[r, 0], sh[r, 1], sh[r, 2])
-                    vi = wp.vec3d(sh[r, 3], sh[r, 4], sh[r, 5])
-                    wi = wp.vec3d(sh[r, 6], sh[r, 7], sh[r, 8])
-                    for k in range(ln, count + n_planes, L):
-                        if k < count:
-                            if k != p:
-                                rj = cur + k
-                                fc, tc, dpn, dpf, du = pair_contact(
-                                    pi, vi, wi, ri, mi, wp.vec3d(sh[rj, 0], sh[rj, 1], sh[rj, 2]),
-                                    wp.vec3d(sh[rj, 3], sh[rj, 4], sh[rj, 5]), wp.vec3d(sh[rj, 6], sh[rj, 7], sh[rj, 8]),
-                                    particle_radius[start + k], particle_mass[start + k], kpp, a_pp, mu_pp,
-                                    friction_rate)
-                                f = f + fc
-                                tq = tq + tc
-                                pn = pn + dpn
-                                pf = pf + dpf
-                                u = u + du
-                        else:
-                            kp = k - count
-                            fc, tc, dfz, dmx, dpn, dpf, du = wall_contact(
-                                pi, vi, wi, ri, mi, plane_normal[kp], plane_offset[kp], cw_t, cth_t, cwd_t, cthd_t,
-                                kpw, a_pw, mu_pw, friction_rate)
-                            f = f + fc
-                            tq = tq + tc
-                            fz = fz + dfz
-                            mx = mx + dmx
-                            pn = pn + dpn
-                            pf = pf + dpf
-                            u = u + du
-                # reduce the segment's partial sums into its first lane (all lanes take part)
-                off = L / 2
-                while off > 0:
-                    f = wp.vec3d(f[0] + shfl_down(f[0], off, L), f[1] + shfl_down(f[1], off, L),
-                                 f[2] + shfl_down(f[2], off, L))
-                    tq = wp.vec3d(tq[0] + shfl_down(tq[0], off, L), tq[1] + shfl_down(tq[1], off, L),
-                                  tq[2] + shfl_down(tq[2], off, L))
-                    fz = fz + shfl_down(fz, off, L)
-                    mx = mx + shfl_down(mx, off, L)
-                    pn = pn + shfl_down(pn, off, L)
-                    pf = pf + shfl_down(pf, off, L)
-                    u = u + shfl_down(u, off, L)
-                    off = off / 2
-                if active and ln == 0:
-                    r = cur + p
-                    dq = wp.vec3d(sh[r, 3], sh[r, 4], sh[r, 5])
-                    dqd = f / particle_mass[i] + gravity
-                    dw = tq * particle_inv_inertia[i]
-                    aq = acc_q[i] + b * dq
-                    aqd = acc_qd[i] + b * dqd
-                    aw = acc_w[i] + b * dw
-                    xn = wp.vec3d(zero, zero, zero)
-                    vn = wp.vec3d(zero, zero, zero)
-                    wn = wp.vec3d(zero, zero, zero)
-                    if s < 3:
-                        cn = rk4_next_c(s) * dt
-                        xn = q0[i] + cn * dq
-                        vn = qd0[i] + cn * dqd
-                        wn = w0[i] + cn * dw
-                        acc_q[i] = aq
-                        acc_qd[i] = aqd
-                        acc_w[i] = aw
-                    else:
-                        xn = q0[i] + h6 * aq
-                        vn = qd0[i] + h6 * aqd
-                        wn = w0[i] + h6 * aw
-                        q0[i] = xn
-                        qd0[i] = vn
-                        w0[i] = wn
-                        q_stage[i] = xn
-                        qd_stage[i] = vn
-                        w_stage[i] = wn
-                        vz = wp.vec3d(zero, zero, zero)
-                        acc_q[i] = vz
-                        acc_qd[i] = vz
-                        acc_w[i] = vz
-                    rn = nxt + p
-                    for k in range(3):
-                        sh[rn, k] = xn[k]
-                        sh[rn, 3 + k] = vn[k]
-                        sh[rn, 6 + k] = wn[k]
-                    # interval integrals by the same RK4 quadrature
-                    bh = b * h6
-                    particle_int_out[i, 0] = particle_int_out[i, 0] + bh * fz
-                    particle_int_out[i, 1] = particle_int_out[i, 1] + bh * mx
-                    particle_int_out[i, 2] = particle_int_out[i, 2] + bh * pn
-                    particle_int_out[i, 3] = particle_int_out[i, 3] + bh * pf
-                    particle_int_out[i, 4] = u
-                    particle_int_out[i, 5] = particle_int_out[i, 5] + bh * fz * cwd_t
-                    particle_int_out[i, 6] = particle_int_out[i, 6] + bh * mx * cthd_t
+                for k in range(n_int):
+                    row = i * slots_per_particle + k
+                    f = f + wp.vec3d(slot[row, 0], slot[row, 1], slot[row, 2])
+                    tq = tq + wp.vec3d(slot[row, 3], slot[row, 4], slot[row, 5])
+                    fz = fz + slot[row, 6]
+                    mx = mx + slot[row, 7]
+                    pn = pn + slot[row, 8]
+                    pf = pf + slot[row, 9]
+                    u = u + slot[row, 10]
+                # RK4 update (as kernels.integrate.particle_stage)
+                dq = qd_stage[i]
+                dqd = f / particle_mass[i] + gravity
+                dw = tq * particle_inv_inertia[i]
+                aq = acc_q[i] + b * dq
+                aqd = acc_qd[i] + b * dqd
+                aw = acc_w[i] + b * dw
+                if s < 3:
+                    cn = rk4_next_c(s) * dt
+                    q_stage[i] = q0[i] + cn * dq
+                    qd_stage[i] = qd0[i] + cn * dqd
+                    w_stage[i] = w0[i] + cn * dw
+                    acc_q[i] = aq
+                    acc_qd[i] = aqd
+                    acc_w[i] = aw
+                else:
+                    qn = q0[i] + h6 * aq
+                    qdn = qd0[i] + h6 * aqd
+                    wn = w0[i] + h6 * aw
+                    q0[i] = qn
+                    qd0[i] = qdn
+                    w0[i] = wn
+                    q_stage[i] = qn
+                    qd_stage[i] = qdn
+                    w_stage[i] = wn
+                    vz = wp.vec3d(zero, zero, zero)
+                    acc_q[i] = vz
+                    acc_qd[i] = vz
+                    acc_w[i] = vz
+                # interval integrals by the same RK4 quadrature
+                bh = b * h6
+                particle_int_out[i, 0] = particle_int_out[i, 0] + bh * fz
+                particle_int_out[i, 1] = particle_int_out[i, 1] + bh * mx
+                particle_int_out[i, 2] = particle_int_out[i, 2] + bh * pn
+                particle_int_out[i, 3] = particle_int_out[i, 3] + bh * pf
+                particle_int_out[i, 4] = u
+                particle_int_out[i, 5] = particle_int_out[i, 5] + bh * fz * wd
+                particle_int_out[i, 6] = particle_int_out[i, 6] + bh * mx * thd
             block_sync()
-            cur = nxt
 
 
 @wp.kernel

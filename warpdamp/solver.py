@@ -205,13 +205,13 @@ class SolverSubcycle:
     Args:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
-        lanes: threads per particle on CUDA (a power of 2 up to 16; default 16 for up to 16 cases of 80
-            cells, else 4); a cell's block has 32 x lanes threads. The CPU runs one thread per cell.
+        lanes: threads per cell block on CUDA (default: 32 for up to 16 cases of 80 cells, else 8); 1 on
+            the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True):
-        from .kernels.subcycle import INTERVAL_COLUMNS, P_SLOTS
+        from .kernels.subcycle import INTERVAL_COLUMNS, SLOT_COLUMNS
 
         if np.any(model.host["case_kind"] != 0):
             raise ValueError("subcycled coupling needs beam cases (rig cases use the per-stage solver)")
@@ -221,18 +221,15 @@ class SolverSubcycle:
             raise ValueError("subcycle steps must be >= 1")
         cuda = model.device.is_cuda
         if lanes is None:
-            lanes = 16 if model.n_cells <= 1280 else 4
-        if int(lanes) not in (1, 2, 4, 8, 16):
-            raise ValueError("lanes must be a power of 2 from 1 to 16")
+            lanes = (32 if model.n_cells <= 1280 else 8) if cuda else 1
         self.lanes = int(lanes) if cuda else 1
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
         counts = model.host["cell_particle_count"]
-        if len(counts) and counts.max() > P_SLOTS:
-            raise ValueError(f"subcycled coupling holds at most {P_SLOTS} particles per cell "
-                             f"(this model has {counts.max()}); use the per-stage coupling")
+        self.slots_per_particle = int((counts.max() if len(counts) else 0) + model.host["shape"].n_planes)
         n = max(model.n_particles, 1)
+        self.slot = wp.zeros((n * self.slots_per_particle, SLOT_COLUMNS), dtype=wp.float64, device=d)
         self.particle_int = wp.zeros((n, INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
@@ -289,15 +286,14 @@ class SolverSubcycle:
 
         m = self.model
         if m.n_particles:
-            wp.launch_tiled(subcycle_particles, dim=[m.n_cells],
-                            inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
-                                    m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
-                                    m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub,
-                                    self.lanes, self.cell_coef],
-                            outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q,
-                                     state.stage_qd, state.stage_w, state.acc_q, state.acc_qd, state.acc_w,
-                                     self.particle_int],
-                            block_dim=32 * self.lanes, device=m.device)
+            wp.launch(subcycle_particles, dim=m.n_cells * self.lanes,
+                      inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
+                              m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
+                              m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub, self.lanes,
+                              self.slots_per_particle, self.cell_coef],
+                      outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
+                               state.stage_w, state.acc_q, state.acc_qd, state.acc_w, self.slot, self.particle_int],
+                      block_dim=self.lanes, device=m.device)
         if m.n_cells:
             wp.launch_tiled(reduce_cell_intervals, dim=[m.n_cells],
                             inputs=[m.cell_particle_start, m.cell_particle_count, self.particle_int],
