@@ -83,9 +83,9 @@ SCHEMA = {
         "cells": (1, _POS),  # [-] number of rig cells
     },
     "run": {
-        "duration": (0.05, _POS),  # [s] measured record
+        "duration": (0.02, _POS),  # [s] measured record
         "dt": (1.0e-6, _POS),  # [s] RK4 step
-        "settle_time": (0.01, _NONNEG),  # [s] particle settling before the record (cells at rest)
+        "settle_time": (0.005, _NONNEG),  # [s] particle settling before the record (cells at rest)
         "seed": (1, None),  # seed of the particle filling (and the drive)
         "device": ("cpu", None),  # Warp device: "cpu", "cuda:0"
         "record_rate": (50000.0, _POS),  # [Hz] recorder sample rate (a divisor of 1/dt)
