@@ -7,18 +7,14 @@ from .modal import rk4_next_c, rk4_weight
 wp.set_module_options({"enable_backward": False})
 
 
-@wp.kernel
-def particle_stage(
-    # Model:
-    particle_mass: wp.array[wp.float64],
-    particle_inv_inertia: wp.array[wp.float64],
-    gravity: wp.vec3d,
-    dt: wp.float64,
+@wp.func
+def rk4_particle_update(
+    i: wp.int32,
     stage: wp.int32,
-    # State in:
-    particle_f_in: wp.array[wp.vec3d],
-    particle_t_in: wp.array[wp.vec3d],
-    # State (RK4 buffers, in place, each thread its own particle):
+    dt: wp.float64,
+    dq: wp.vec3d,
+    dqd: wp.vec3d,
+    dw: wp.vec3d,
     q0: wp.array[wp.vec3d],
     qd0: wp.array[wp.vec3d],
     w0: wp.array[wp.vec3d],
@@ -29,12 +25,8 @@ def particle_stage(
     acc_qd: wp.array[wp.vec3d],
     acc_w: wp.array[wp.vec3d],
 ):
-    """One RK4 stage for each particle: dp/dt = v, dv/dt = f/m + g, d omega/dt = I^-1 tau, with
-    I = 2/5 m r^2. Stage states are overwritten after all forces of the stage are known."""
-    i = wp.tid()
-    dq = qd_stage[i]
-    dqd = particle_f_in[i] / particle_mass[i] + gravity
-    dw = particle_t_in[i] * particle_inv_inertia[i]
+    """RK4 stage ``stage`` of particle ``i`` from its derivatives (dp/dt, dv/dt, d omega/dt): accumulate
+    them with weight b, set the next stage state, or after the last stage the new state."""
     b = rk4_weight(stage)
     aq = acc_q[i] + b * dq
     aqd = acc_qd[i] + b * dqd
@@ -62,3 +54,33 @@ def particle_stage(
         acc_q[i] = z
         acc_qd[i] = z
         acc_w[i] = z
+
+
+@wp.kernel
+def particle_stage(
+    # Model:
+    particle_mass: wp.array[wp.float64],
+    particle_inv_inertia: wp.array[wp.float64],
+    gravity: wp.vec3d,
+    dt: wp.float64,
+    stage: wp.int32,
+    # State in:
+    particle_f_in: wp.array[wp.vec3d],
+    particle_t_in: wp.array[wp.vec3d],
+    # State (RK4 buffers, in place, each thread its own particle):
+    q0: wp.array[wp.vec3d],
+    qd0: wp.array[wp.vec3d],
+    w0: wp.array[wp.vec3d],
+    q_stage: wp.array[wp.vec3d],
+    qd_stage: wp.array[wp.vec3d],
+    w_stage: wp.array[wp.vec3d],
+    acc_q: wp.array[wp.vec3d],
+    acc_qd: wp.array[wp.vec3d],
+    acc_w: wp.array[wp.vec3d],
+):
+    """One RK4 stage for each particle: dp/dt = v, dv/dt = f/m + g, d omega/dt = I^-1 tau, with
+    I = 2/5 m r^2. Stage states are overwritten after all forces of the stage are known."""
+    i = wp.tid()
+    rk4_particle_update(i, stage, dt, qd_stage[i], particle_f_in[i] / particle_mass[i] + gravity,
+                        particle_t_in[i] * particle_inv_inertia[i], q0, qd0, w0, q_stage, qd_stage, w_stage,
+                        acc_q, acc_qd, acc_w)

@@ -20,7 +20,8 @@ import warp as wp
 
 from .contact import pair_contact, wall_contact
 from .excitation import catmull_rom
-from .modal import rk4_next_c, rk4_weight
+from .integrate import rk4_particle_update
+from .modal import rk4_weight
 
 wp.set_module_options({"enable_backward": False})
 
@@ -183,35 +184,9 @@ def subcycle_particles(
                     pn = pn + slot[row, 8]
                     pf = pf + slot[row, 9]
                     u = u + slot[row, 10]
-                # RK4 update (as kernels.integrate.particle_stage)
-                dq = qd_stage[i]
-                dqd = f / particle_mass[i] + gravity
-                dw = tq * particle_inv_inertia[i]
-                aq = acc_q[i] + b * dq
-                aqd = acc_qd[i] + b * dqd
-                aw = acc_w[i] + b * dw
-                if s < 3:
-                    cn = rk4_next_c(s) * dt
-                    q_stage[i] = q0[i] + cn * dq
-                    qd_stage[i] = qd0[i] + cn * dqd
-                    w_stage[i] = w0[i] + cn * dw
-                    acc_q[i] = aq
-                    acc_qd[i] = aqd
-                    acc_w[i] = aw
-                else:
-                    qn = q0[i] + h6 * aq
-                    qdn = qd0[i] + h6 * aqd
-                    wn = w0[i] + h6 * aw
-                    q0[i] = qn
-                    qd0[i] = qdn
-                    w0[i] = wn
-                    q_stage[i] = qn
-                    qd_stage[i] = qdn
-                    w_stage[i] = wn
-                    vz = wp.vec3d(zero, zero, zero)
-                    acc_q[i] = vz
-                    acc_qd[i] = vz
-                    acc_w[i] = vz
+                rk4_particle_update(i, s, dt, qd_stage[i], f / particle_mass[i] + gravity,
+                                    tq * particle_inv_inertia[i], q0, qd0, w0, q_stage, qd_stage, w_stage,
+                                    acc_q, acc_qd, acc_w)
                 # interval integrals by the same RK4 quadrature
                 bh = b * h6
                 particle_int_out[i, 0] = particle_int_out[i, 0] + bh * fz
