@@ -103,7 +103,8 @@ def build(config: Config, device: str | None = None):
     for k, c in enumerate(case_configs(config)):
         p, ct, w = c["particles"], c["contact"], c["walls"]
         contact = ContactParameters(p["youngs_modulus"], p["poisson"], w["youngs_modulus"], w["poisson"],
-                                    ct["restitution_pp"], ct["restitution_pw"], ct["friction_pp"], ct["friction_pw"])
+                                    ct["restitution_pp"], ct["restitution_pw"], ct["friction_pp"], ct["friction_pw"],
+                                    ct["restitution_model"])
         xy = cell_positions(c)
         rng = np.random.default_rng([int(c["run"]["seed"]), k])
         n = int(p["per_cell"])

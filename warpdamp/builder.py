@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -24,6 +25,47 @@ def tsuji_alpha(restitution: float) -> float:
     return float(-le * np.sqrt(5.0 / (le * le + np.pi * np.pi)))
 
 
+def tsuji_restitution(alpha: float) -> float:
+    """Coefficient of restitution that the Tsuji law F = k d^(3/2) + alpha sqrt(m k) d^(1/4) d' (clipped at
+    zero) gives for a head-on impact. It is independent of the impact speed, the mass and k (the law is
+    self-similar), so it is computed once in the units m = k = v0 = 1."""
+    from scipy.integrate import solve_ivp
+
+    if alpha <= 0.0:
+        return 1.0
+
+    def rhs(t, y):
+        x = max(y[0], 0.0)
+        f = x**1.5 + alpha * x**0.25 * y[1]
+        return [y[1], -max(f, 0.0)]
+
+    def closed(t, y):
+        return y[0]
+
+    closed.terminal = True
+    closed.direction = -1.0
+    sol = solve_ivp(rhs, (0.0, 50.0), [0.0, 1.0], method="DOP853", events=closed, rtol=1e-10,
+                    atol=1e-13, first_step=1e-6, max_step=0.01)
+    return float(-sol.y_events[0][0][1])
+
+
+@functools.lru_cache(maxsize=64)
+def tsuji_alpha_exact(restitution: float) -> float:
+    """Damping constant alpha for which the Tsuji law gives exactly ``restitution`` (Eq. 17 is an
+    approximation: it gives 0.902 for 0.9 and 0.55 for 0.5)."""
+    from scipy.optimize import brentq
+
+    e = float(restitution)
+    if not 0.0 < e <= 1.0:
+        raise ValueError("restitution must be in (0, 1]")
+    if e == 1.0:
+        return 0.0
+    hi = 2.0 * tsuji_alpha(e) + 1.0
+    while tsuji_restitution(hi) > e:
+        hi *= 2.0
+    return float(brentq(lambda a: tsuji_restitution(a) - e, 0.0, hi, xtol=1e-12))
+
+
 def hertz_modulus_factor(E1: float, nu1: float, E2: float, nu2: float) -> float:
     """4/3 E* [Pa] with 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2 (paper Eqs. 18-19; k_n is this times
     sqrt of the effective radius)."""
@@ -42,11 +84,13 @@ class ContactParameters:
     restitution_pw: float = 0.9  # [-]
     friction_pp: float = 0.52  # [-]
     friction_pw: float = 0.45  # [-]
+    restitution_model: str = "eq17"  # "eq17" (paper) or "exact" (alpha solved for the restitution)
 
     def row(self) -> list:
         Ep, nup, Ew, nuw = self.particle_youngs_modulus, self.particle_poisson, self.wall_youngs_modulus, self.wall_poisson
+        alpha = tsuji_alpha_exact if self.restitution_model == "exact" else tsuji_alpha
         return [hertz_modulus_factor(Ep, nup, Ep, nup), hertz_modulus_factor(Ep, nup, Ew, nuw),
-                tsuji_alpha(self.restitution_pp), tsuji_alpha(self.restitution_pw), self.friction_pp, self.friction_pw]
+                alpha(self.restitution_pp), alpha(self.restitution_pw), self.friction_pp, self.friction_pw]
 
 
 @dataclass

@@ -52,6 +52,7 @@ SCHEMA = {
     "contact": {
         "restitution_pp": (0.9, _FRACTION),  # [-] particle-particle
         "restitution_pw": (0.9, _FRACTION),  # [-] particle-wall
+        "restitution_model": ("eq17", ("eq17", "exact")),  # alpha from Eq. 17, or solved for the restitution
         "friction_pp": (0.52, _NONNEG),  # [-]
         "friction_pw": (0.45, _NONNEG),  # [-]
         "friction_rate": (5.0e4, _POS),  # [1/s] regularisation of Coulomb friction at vanishing slip
