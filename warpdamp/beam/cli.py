@@ -68,14 +68,14 @@ def run_modes(args) -> int:
 
 def plot_mode_shapes(model, path, sensors=(), drive=None, max_modes: int = 8) -> None:
     """Write a PNG of the first ``max_modes`` mode shapes, each scaled to a unit maximum."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     y = np.linspace(0.0, model.length, 400)
     psi = model.shape(y)[:, :max_modes]
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig = Figure(figsize=(7, 4))
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
     for i in range(psi.shape[1]):
         s = psi[:, i] / np.max(np.abs(psi[:, i]))
         ax.plot(y, s, label=f"{i + 1}: {model.frequency_hz[i]:.1f} Hz")
@@ -89,4 +89,3 @@ def plot_mode_shapes(model, path, sensors=(), drive=None, max_modes: int = 8) ->
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
