@@ -85,3 +85,19 @@ def test_example_runs_and_writes_provenance(device, tmp_path):
 def test_cli_entry_point_help():
     r = subprocess.run([sys.executable, "-m", "warpdamp.cli", "--help"], capture_output=True, text=True)
     assert r.returncode == 0 and "run" in r.stdout
+
+
+def test_rig_cli_characterizes_and_refuses_bad_files(device, tmp_path, capsys):
+    out = tmp_path / "rig.h5"
+    cfg = warpdamp.load_config({"rig": {"enabled": True, "frequency": 100.0, "acceleration": 0.3},
+                                "particles": {"per_cell": 6},
+                                "run": {"duration": 0.03, "settle_time": 0.004, "device": device,
+                                        "record_rate": 100000.0}})
+    res = warpdamp.run(cfg, str(out), progress=False)
+    assert main(["rig", str(out)]) == 0
+    row = capsys.readouterr().out.strip().splitlines()[-1].split()
+    total = 6 * res.summary["cases"][0]["particle_mass"]
+    assert float(row[1]) == pytest.approx(0.3, rel=1e-6)  # Gamma
+    assert float(row[2]) == pytest.approx(total, rel=0.1)  # a bed on the floor moves as one mass
+    assert main(["rig", str(tmp_path / "missing.h5")]) == 2
+    assert "no such result file" in capsys.readouterr().err

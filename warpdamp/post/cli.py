@@ -43,6 +43,37 @@ def register(sub):
     c.add_argument("--out", help="output prefix [next to the simulation: <stem>_compare]")
     c.set_defaults(func=_compare_command)
 
+    r = sub.add_parser("rig", help="damper-cell characterization of a rig result: effective mass, loss factor")
+    r.add_argument("result", help="result file (HDF5) of a run with [rig] enabled")
+    r.add_argument("--periods", type=int, help="whole periods at the end of the record to analyse [last half]")
+    r.set_defaults(func=_rig_command)
+
+
+def _rig_command(args) -> int:
+    import h5py
+
+    from .rig import characterize_result
+
+    path = Path(args.result)
+    if not path.is_file():
+        raise ResultFileError(f"no such result file: {path}")
+    try:
+        with h5py.File(path, "r") as f:
+            n_cases = f["cells/force_z"].shape[0]
+    except (OSError, KeyError) as exc:
+        raise ResultFileError(f"{path} is not a warpdamp result with /cells/force_z ({exc})") from None
+    print(f"{'case':>4} {'Gamma':>7} {'|M*| [kg]':>11} {'Re M* [kg]':>11} {'Im M* [kg]':>11} {'loss factor':>11} "
+          f"{'P [W]':>10} {'periods':>7}")
+    for k in range(n_cases):
+        try:
+            rc = characterize_result(path, case=k, periods=args.periods)
+        except (KeyError, ValueError) as exc:
+            raise ResultFileError(f"{path}: case {k} is not a rig case ({exc})") from None
+        m = rc.effective_mass
+        print(f"{k:>4} {rc.gamma:>7.3f} {abs(m):>11.4g} {m.real:>11.4g} {m.imag:>11.4g} {rc.loss_factor:>11.4g} "
+              f"{rc.dissipated_power:>10.4g} {rc.periods:>7d}")
+    return 0
+
 
 def _analysis_args(p):
     p.add_argument("--case", type=int, help="case index (default: all cases for frf, 0 for compare)")
