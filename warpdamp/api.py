@@ -325,6 +325,7 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
     from .solver import RecordBuffer, particle_state_numpy
 
     run_c = c["run"]
+    writer.f["record"].attrs["sample_rate"] = run_c["record_rate"]
     every = int(round(1.0 / (run_c["record_rate"] * model.dt)))
     n_samples = int(round(run_c["duration"] / model.dt)) // every
     chunk = min(4096, n_samples + 1)
@@ -372,33 +373,37 @@ def _flush(writer, model, buf, rows, done, every, psi_s):
 
 
 def _record_bare_beam(writer, model, modal, c, psi_s):
-    """Particle-free beam: exact linear modal response at the record times (no RK4, no kernels)."""
+    """Particle-free beam: exact linear modal response (no RK4, no kernels), recorded on the drive's own
+    sample grid (``drive.generation_rate``), where the exact integrator runs as a recursion; the drive
+    impulse is the exact integral of the interpolated force."""
+    from scipy.integrate import cumulative_trapezoid
+
+    from .drive import interval_mean
     from .linear import modal_response
 
     run_c = c["run"]
-    drive = model.host["cases"]
-    fs_rec = run_c["record_rate"]
-    n = int(round(run_c["duration"] * fs_rec)) + 1
-    t = np.arange(n) / fs_rec
-    forces = np.stack([cs.drive for cs in drive])
-    r = modal_response(modal, c["drive"]["position"], forces, c["drive"]["generation_rate"],
-                       c["sensors"]["positions"], t_out=t)
-    fz = np.zeros((model.n_cases, n))
+    fs = c["drive"]["generation_rate"]
+    n = int(round(run_c["duration"] * fs)) + 1
+    forces = np.stack([cs.drive for cs in model.host["cases"]])[:, :n]
+    r = modal_response(modal, c["drive"]["position"], forces, fs, c["sensors"]["positions"])
+    t = r.t
+    mean_f = interval_mean(forces)  # (n_cases, n - 1)
+    impulse = np.concatenate([np.zeros((forces.shape[0], 1)), np.cumsum(mean_f, axis=-1) / fs], axis=-1)
     mass, om, zeta = modal.mass[None, :, None], modal.omega[None, :, None], modal.zeta[None, :, None]
-    # drive impulse and energy integrals by the trapezoid rule on the record grid
-    from scipy.integrate import cumulative_trapezoid
-
     psi_e = modal.shape([c["drive"]["position"]])[0][None, :, None]
     v_e = np.sum(psi_e * r.qd, axis=1)
-    impulse = cumulative_trapezoid(r.force, t, initial=0.0, axis=-1)
+    # energy integrals by the trapezoid rule on the drive grid
     energy = {"drive_work": cumulative_trapezoid(r.force * v_e, t, initial=0.0, axis=-1),
-              "modal_damping": cumulative_trapezoid(np.sum(2 * zeta * om * mass * r.qd**2, axis=1), t, initial=0.0, axis=-1),
+              "modal_damping": cumulative_trapezoid(np.sum(2 * zeta * om * mass * r.qd**2, axis=1), t, initial=0.0,
+                                                    axis=-1),
               "beam_kinetic": 0.5 * np.sum(mass * r.qd**2, axis=1),
               "beam_strain": 0.5 * np.sum(mass * om**2 * r.q**2, axis=1)}
     cols = {"modal_q": r.q, "modal_qd": r.qd, "sensor_displacement": r.displacement, "sensor_velocity": r.velocity,
             "drive_impulse": impulse}
+    fz = np.zeros((model.n_cases, len(t)))
     writer.append(t, cols, energy, {"force_z": fz, "moment_x": fz})
     writer.f["record"].attrs["method"] = "exact linear modal response (bare beam)"
+    writer.f["record"].attrs["sample_rate"] = fs
 
 
 def _write_acquisition(writer, model, c, psi_s):
@@ -406,7 +411,7 @@ def _write_acquisition(writer, model, c, psi_s):
     acquisition rate (``/acquisition``)."""
     from .post.acquisition import acquire
 
-    fs_rec = c["run"]["record_rate"]
+    fs_rec = float(writer.f["record"].attrs["sample_rate"])
     t = writer.read_record("time")
     if len(t) < 3:
         return

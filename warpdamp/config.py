@@ -212,8 +212,13 @@ def _cross_checks(c: dict):
                               "between recorder samples")
         if c["rig"]["enabled"]:
             raise ConfigError("run.coupling", "\"subcycle\" needs the beam (rig runs use \"stage\")")
-    if c["output"]["acquisition_rate"] > run["record_rate"]:
-        raise ConfigError("output.acquisition_rate", "must not exceed run.record_rate")
+    if 2.0 * c["output"]["acquisition_rate"] > run["record_rate"]:
+        raise ConfigError("run.record_rate", "must be at least twice output.acquisition_rate, so that the "
+                          "acquisition's anti-aliasing filter has room")
+    f_top = {"random": band[1], "sweep": c["drive"]["f_stop"], "sine": c["drive"]["frequency"]}.get(c["drive"]["type"], 0.0)
+    if run["record_rate"] < 2.0 * f_top:
+        raise ConfigError("run.record_rate", f"{run['record_rate']:g} Hz cannot record a drive that reaches "
+                          f"{f_top:g} Hz without aliasing (needs at least twice that)")
     if c["cells"]["layout"] == "list" and not c["cells"]["positions"]:
         raise ConfigError("cells.positions", "layout \"list\" needs a list of cell positions")
     for t in c["output"]["snapshots"]:
