@@ -15,9 +15,8 @@ Settings chosen to keep the file fast on 2 CPU cores (measured, see each test):
   band 5-5000 Hz is still <= its Nyquist) and ``beam.max_frequency = 2.6 kHz`` (the 6 modes that lie in
   the 2.5 kHz acquisition band; the update is computed on that model, so it still reads Table 2 in
   expectation). One run then takes ~12 s. Modes 1-3 read the same to 4 digits as with all 13 modes.
-* At 10 kHz the bare path's drive impulse (trapezoid rule on the record grid, ``warpdamp/api.py``
-  ``_record_bare_beam``) under-reads the force by ``1 - (x/tan x)``, ``x = pi f / record_rate``: +1.1 %
-  on the mode-3 peak, +2.3 % on the mode-4 peak (0.04 % / 0.09 % at the default 50 kHz). Within the 3 %.
+* The bare path records on the drive's own grid with the exact recursion and the exact drive impulse
+  (``warpdamp/api.py`` ``_record_bare_beam``), so its cost no longer depends on ``run.record_rate``.
 * One 40 s random record (18 Hann blocks of 4 s, 50 % overlap) carries random error. Over drive seeds
   1-5 (default rates) mode 1 read zeta = 0.0162, 0.0152, 0.0127, 0.0136, 0.0139 (mean 0.0143) and peaks
   10.14, 10.46, 11.28, 11.01, 10.90 g/N (mean 10.76): the processed update reproduces Table 2 on
@@ -269,3 +268,4 @@ def test_frf_cli_rejects_a_result_without_acquisition(tmp_path, capsys):
 def test_frf_cli_rejects_a_missing_file(tmp_path, capsys):
     assert main(["frf", str(tmp_path / "absent.h5")]) == 2
     assert "absent.h5" in _one_line_error(capsys)
+
