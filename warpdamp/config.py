@@ -73,7 +73,7 @@ SCHEMA = {
     },
     "sensors": {
         "positions": ([0.85, 0.75, 0.65, 0.55, 0.45], None),  # [m] accelerometers 1Z..5Z
-        "names": (["1Z", "2Z", "3Z", "4Z", "5Z"], None),
+        "names": (None, None),  # default: "1Z", "2Z", ... one per position
     },
     "rig": {
         "enabled": (False, bool),  # cells follow a prescribed motion instead of the beam
@@ -195,6 +195,8 @@ def _cross_checks(c: dict):
     for k, y in enumerate(c["sensors"]["positions"]):
         if not 0.0 <= float(y) <= L:
             raise ConfigError("sensors.positions", f"position {k + 1} = {y} m lies outside the beam [0, {L}] m")
+    if c["sensors"]["names"] is None:
+        c["sensors"]["names"] = [f"{k + 1}Z" for k in range(len(c["sensors"]["positions"]))]
     if len(c["sensors"]["names"]) != len(c["sensors"]["positions"]):
         raise ConfigError("sensors.names", "needs one name per sensor position")
     if not c["drive"]["position"] <= L:

@@ -49,16 +49,6 @@ UPDATE_DEFAULTS = {
     "window": "hann",  # Welch window of the test (scipy.signal.get_window name)
 }
 
-#: Assumed test layout (the paper's Fig. 4 is not in the text); the ``[sensors]`` and ``[drive]`` tables
-#: of a config override them.
-SENSOR_POSITIONS_DEFAULT = (0.85, 0.75, 0.65, 0.55, 0.45)  # [m], accelerometers 1Z..5Z, 1Z at the tip
-DRIVE_POSITION_DEFAULT = 0.275  # [m], shaker, from the clamped root
-FILL_PATCH_DEFAULT = {
-    "y_min": 0.82,  # [m], 30 mm patch along the beam ending at the tip
-    "y_max": 0.85,  # [m]
-    "width": 0.08,  # [m], the full beam width: 30 mm x 80 mm = 2400 mm^2
-    "n_cells": 80,  # [-], filled cells
-}
 
 _MODELS = ("sandwich", "euler_bernoulli", "table")
 _POSITIVE = ("length", "width", "face_thickness", "core_thickness", "face_density", "face_youngs_modulus",

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ConfigError
-from .builder import DRIVE_POSITION_DEFAULT, SENSOR_POSITIONS_DEFAULT, build_modal_model
+from .builder import build_modal_model
 
 
 def register(sub) -> None:
@@ -16,18 +15,6 @@ def register(sub) -> None:
     p.add_argument("-o", "--plot", default="modes.png", help="PNG of the mode shapes (default: modes.png)")
     p.add_argument("--max-modes", type=int, default=6, help="modes drawn in the plot (default: 6)")
     p.set_defaults(func=run_modes)
-
-
-def _positions(cfg: dict):
-    sensors = cfg.get("sensors", {}).get("positions", list(SENSOR_POSITIONS_DEFAULT))
-    drive = cfg.get("drive", {}).get("position", DRIVE_POSITION_DEFAULT)
-    try:
-        sensors = [float(v) for v in sensors]
-    except (TypeError, ValueError):
-        raise ConfigError("sensors.positions", f"must be a list of y [m], got {sensors!r}") from None
-    if isinstance(drive, bool) or not isinstance(drive, (int, float)):
-        raise ConfigError("drive.position", f"must be a number y [m], got {drive!r}")
-    return sensors, float(drive)
 
 
 def mode_table(model, sensors, drive) -> str:
@@ -45,19 +32,12 @@ def mode_table(model, sensors, drive) -> str:
 
 
 def run_modes(args) -> int:
-    import tomllib
+    from ..config import load_config
 
-    with open(args.config, "rb") as fh:
-        try:
-            cfg = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(str(args.config), f"not valid TOML: {exc}") from None
-    model = build_modal_model(cfg.get("beam", {}))
-    sensors, drive = _positions(cfg)
-    for y in sensors + [drive]:
-        if not 0.0 <= y <= model.length:
-            raise ConfigError("sensors.positions" if y in sensors else "drive.position",
-                              f"y = {y} m is off the beam [0, {model.length}] m")
+    cfg = load_config(args.config).data  # the whole config is validated, positions on the beam included
+    model = build_modal_model(cfg["beam"])
+    sensors = [float(y) for y in cfg["sensors"]["positions"]]
+    drive = float(cfg["drive"]["position"])
     print(f"beam: {cfg.get('beam', {}).get('model', 'sandwich')}, length {model.length:g} m, "
           f"{model.n_modes} modes; psi in the model's units (kg^-1/2 when m = 1)")
     print(mode_table(model, sensors, drive))
