@@ -19,8 +19,8 @@ CASE_RIG = wp.constant(1)
 #: number of columns of the per-cell load array: (F_z, M_x, P_normal, P_friction, U_elastic, P_z, P_moment)
 CELL_LOAD_COLUMNS = 7
 #: RK4-integrated ledger per case: drive work, modal damping, normal damping, friction, cell heave work,
-#: cell moment work (all [J]), and the drive impulse [N s]
-ENERGY_COLUMNS = 7
+#: cell moment work (all [J]), the drive impulse [N s] and the impulse of the cells' vertical force [N s]
+ENERGY_COLUMNS = 8
 
 
 @wp.func
@@ -230,7 +230,8 @@ def energy_stage(
     ``energy0[case] = (W_drive, D_modal, D_normal, D_friction, W_cell_z, W_cell_moment)`` [J], where
     W_cell_* is the work of the particles' reactions on the cells (heave and rotation), and
     ``energy0[case, 6]`` the drive impulse [N s] (its increments over a record interval give the
-    interval-mean force, consistent with velocity increments). The thread of
+    interval-mean force, consistent with velocity increments) and ``energy0[case, 7]`` the impulse of
+    the particles' total vertical force on the cells [N s]. The thread of
     case 0 advances the step counter after the last stage."""
     case = wp.tid()
     pdrive = wp.float64(0.0)
@@ -242,9 +243,11 @@ def energy_stage(
     pf = wp.float64(0.0)
     pz = wp.float64(0.0)
     pm = wp.float64(0.0)
+    fz = wp.float64(0.0)
     c0 = case_cell_start[case]
     for k in range(case_cell_count[case]):
         c = c0 + k
+        fz = fz + cell_load_in[c, 0]
         pn = pn + cell_load_in[c, 2]
         pf = pf + cell_load_in[c, 3]
         pz = pz + cell_load_in[c, 5]
@@ -257,9 +260,10 @@ def energy_stage(
     energy_acc[case, 4] = energy_acc[case, 4] + b * pz
     energy_acc[case, 5] = energy_acc[case, 5] + b * pm
     energy_acc[case, 6] = energy_acc[case, 6] + b * mode_power_in[case, 0, 2]
+    energy_acc[case, 7] = energy_acc[case, 7] + b * fz
     if stage == 3:
         h = dt / wp.float64(6.0)
-        for k in range(7):
+        for k in range(8):
             energy0[case, k] = energy0[case, k] + h * energy_acc[case, k]
             energy_acc[case, k] = wp.float64(0.0)
         if case == 0:

@@ -4,9 +4,9 @@ import warp as wp
 
 wp.set_module_options({"enable_backward": False})
 
-#: columns of the per-case sample: the 7 ledger integrals, then particle kinetic [J], gravitational
+#: columns of the per-case sample: the 8 ledger integrals, then particle kinetic [J], gravitational
 #: potential [J], contact elastic energy [J], total cell force F_z [N], total cell moment M_x [N m]
-SAMPLE_COLUMNS = 12
+SAMPLE_COLUMNS = 13
 
 
 @wp.kernel
@@ -39,7 +39,7 @@ def record_sample(
     for m in range(modal_q.shape[1]):
         rec_q[row, case, m] = modal_q[case, m]
         rec_qd[row, case, m] = modal_qd[case, m]
-    for k in range(7):
+    for k in range(8):
         rec_case[row, case, k] = energy[case, k]
     ke = wp.float64(0.0)
     pe = wp.float64(0.0)
@@ -60,8 +60,8 @@ def record_sample(
             w = particle_w[i]
             ke = ke + wp.float64(0.5) * mi * wp.dot(v, v) + wp.float64(0.5) * wp.dot(w, w) / particle_inv_inertia[i]
             pe = pe - mi * wp.dot(gravity, particle_q[i])
-    rec_case[row, case, 7] = ke
-    rec_case[row, case, 8] = pe
-    rec_case[row, case, 9] = ue
-    rec_case[row, case, 10] = fz
-    rec_case[row, case, 11] = mx
+    rec_case[row, case, 8] = ke
+    rec_case[row, case, 9] = pe
+    rec_case[row, case, 10] = ue
+    rec_case[row, case, 11] = fz
+    rec_case[row, case, 12] = mx

@@ -343,6 +343,7 @@ def energy_interval(
     pf = wp.float64(0.0)
     pz = wp.float64(0.0)
     pm = wp.float64(0.0)
+    iz = wp.float64(0.0)
     c0 = case_cell_start[case]
     for k in range(lane, case_cell_count[case], nb):
         c = c0 + k
@@ -350,6 +351,7 @@ def energy_interval(
         pf = pf + cell_int_in[c, 3]
         pz = pz + cell_int_in[c, 5]
         pm = pm + cell_int_in[c, 6]
+        iz = iz + cell_int_in[c, 0]
     dw = wp.float64(0.0)
     dm = wp.float64(0.0)
     for m in range(lane, mode_power_in.shape[1], nb):
@@ -361,6 +363,7 @@ def energy_interval(
     s_pm = wp.tile_sum(wp.tile(pm))
     s_dw = wp.tile_sum(wp.tile(dw))
     s_dm = wp.tile_sum(wp.tile(dm))
+    s_iz = wp.tile_sum(wp.tile(iz))
     if lane == 0:
         energy[case, 0] = energy[case, 0] + s_dw[0]
         energy[case, 1] = energy[case, 1] + s_dm[0]
@@ -369,5 +372,6 @@ def energy_interval(
         energy[case, 4] = energy[case, 4] + s_pz[0]
         energy[case, 5] = energy[case, 5] + s_pm[0]
         energy[case, 6] = energy[case, 6] + mode_power_in[case, 0, 2]
+        energy[case, 7] = energy[case, 7] + s_iz[0]
         if case == 0:
             step[0] = step[0] + wp.int64(n_sub)

@@ -5,9 +5,9 @@ never leaves the floor (Gamma < 1: it moves with the cell, so M* is its mass), t
 power the cell feeds into the bed is what contacts dissipate in steady state), and the classic drop of
 the effective mass with a large loss once the bed flies (Gamma > 1).
 
-The rig records the instantaneous cell force, so the record rate must resolve the particle-wall contacts
-(about 30 us here): 100 kHz. At 20 kHz the sampled force misses part of each impact and the force-derived
-power comes out ~10 % low.
+The characterization uses the exact interval-mean cell force (from the recorded impulse
+``/cells/impulse_z``), so 20 kHz recording suffices although a particle-wall contact lasts only ~30 us;
+with the sampled force ``/cells/force_z`` at 20 kHz the force-derived power came out ~10 % low.
 
 The fill is pinned (``run.seed = 1``): a 6-ball bed in these narrow cells is a loose random stack, and
 in some fills (seeds 3 and 4 of 1..5) a ball jammed in a hexagon corner keeps rattling on the floor at
@@ -55,7 +55,7 @@ def rig_result(device, tmp_path_factory):
         "rig": {"enabled": True, "frequency": F_RIG, "cells": 2},
         "sweep": {"rig.acceleration": GAMMAS},
         "particles": {"per_cell": 6},
-        "run": {"duration": 0.25, "dt": 2e-6, "settle_time": 0.004, "device": device, "record_rate": 100000.0,
+        "run": {"duration": 0.25, "dt": 2e-6, "settle_time": 0.004, "device": device, "record_rate": 20000.0,
                 "seed": 1},
     })
     res = warpdamp.run(cfg, str(tmp_path_factory.mktemp("rig") / "rig.h5"), progress=False)

@@ -364,12 +364,12 @@ def _flush(writer, model, buf, rows, done, every, psi_s):
     case = np.moveaxis(case, 0, -1)  # (n_cases, 12, n)
     h = model.host
     mass, om = h["modal_mass"][:, :, None], h["modal_omega"][:, :, None]
-    energy = {name: case[:, k] for k, name in enumerate(ENERGY_NAMES) if name != "drive_impulse"}
+    energy = {name: case[:, k] for k, name in enumerate(ENERGY_NAMES) if not name.endswith("impulse")}
     energy.update(beam_kinetic=0.5 * np.sum(mass * qd**2, axis=1), beam_strain=0.5 * np.sum(mass * om**2 * q**2, axis=1),
-                  particle_kinetic=case[:, 7], particle_potential=case[:, 8], contact_elastic=case[:, 9])
+                  particle_kinetic=case[:, 8], particle_potential=case[:, 9], contact_elastic=case[:, 10])
     cols = {"modal_q": q, "modal_qd": qd, "sensor_displacement": np.einsum("sm,cmn->csn", psi_s, q),
             "sensor_velocity": np.einsum("sm,cmn->csn", psi_s, qd), "drive_impulse": case[:, 6]}
-    writer.append(t, cols, energy, {"force_z": case[:, 10], "moment_x": case[:, 11]})
+    writer.append(t, cols, energy, {"force_z": case[:, 11], "moment_x": case[:, 12], "impulse_z": case[:, 7]})
 
 
 def _record_bare_beam(writer, model, modal, c, psi_s):
@@ -401,7 +401,7 @@ def _record_bare_beam(writer, model, modal, c, psi_s):
     cols = {"modal_q": r.q, "modal_qd": r.qd, "sensor_displacement": r.displacement, "sensor_velocity": r.velocity,
             "drive_impulse": impulse}
     fz = np.zeros((model.n_cases, len(t)))
-    writer.append(t, cols, energy, {"force_z": fz, "moment_x": fz})
+    writer.append(t, cols, energy, {"force_z": fz, "moment_x": fz, "impulse_z": fz})
     writer.f["record"].attrs["method"] = "exact linear modal response (bare beam)"
     writer.f["record"].attrs["sample_rate"] = fs
 

@@ -17,6 +17,7 @@ CONTACT_KN_PP, CONTACT_KN_PW, CONTACT_ALPHA_PP, CONTACT_ALPHA_PW, CONTACT_MU_PP,
 #: columns of ``State.energy``
 ENERGY_NAMES = (
     "drive_work", "modal_damping", "normal_damping", "friction", "cell_heave_work", "cell_moment_work", "drive_impulse",
+    "cell_impulse",
 )
 
 
@@ -138,7 +139,7 @@ class State:
         self.cell_load = wp.zeros((max(nc, 1), 7), dtype=wp.float64, device=d)
         """cell reactions and powers, (n_cells, 7), see kernels.modal.reduce_cell_loads"""
         self.energy = wp.zeros((model.n_cases, len(ENERGY_NAMES)), dtype=wp.float64, device=d)
-        """energy ledger integrals [J] (and the drive impulse [N s]), (n_cases, 7), columns ENERGY_NAMES"""
+        """energy ledger integrals [J] (and the drive and cell impulses [N s]), (n_cases, 8), columns ENERGY_NAMES"""
         self.energy_acc = wp.zeros((model.n_cases, len(ENERGY_NAMES)), dtype=wp.float64, device=d)
         self.sync_stage()
 

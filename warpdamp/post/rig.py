@@ -193,12 +193,19 @@ def rig_parameters(path, case: int = 0) -> dict:
 
 
 def characterize_result(path, case: int = 0, periods: int | None = None) -> RigCharacterization:
-    """:func:`damper_characterization` of case ``case`` of a rig result file (``/record/time``,
-    ``/cells/force_z``; amplitude and frequency from :func:`rig_parameters`)."""
+    """:func:`damper_characterization` of case ``case`` of a rig result file (amplitude and frequency
+    from :func:`rig_parameters`). The force is the exact mean over each record interval, from the
+    recorded impulse ``/cells/impulse_z`` (placed at the interval mid-times), so that short impacts
+    between two samples are not missed; files without it use the sampled ``/cells/force_z``."""
     import h5py
 
     p = rig_parameters(path, case)
     with h5py.File(path, "r") as f:
         t = f["record/time"][:]
-        fz = f["cells/force_z"][case]
+        if "impulse_z" in f["cells"]:
+            imp = f["cells/impulse_z"][case]
+            fz = np.diff(imp) / np.diff(t)
+            t = 0.5 * (t[1:] + t[:-1])
+        else:
+            fz = f["cells/force_z"][case]
     return damper_characterization(t, fz, p["amplitude"], p["frequency"], gravity=p["gravity"], periods=periods)
