@@ -10,8 +10,9 @@ from warpdamp.beam.tables import (check_mass_normalisation, generalized_masses, 
                                   read_mode_table_csv, read_mode_table_uff, write_mode_table_csv,
                                   write_mode_table_uff)
 from warpdamp.errors import ConfigError
+from paths import SHARED
 
-UFF_DIR = Path("/work/shared/reference/uff")
+UFF_DIR = SHARED / "reference" / "uff"
 Y = np.linspace(0.0, 0.85, 121)
 
 

@@ -10,8 +10,9 @@ from warpdamp.beam.builder import build_modal_model
 from warpdamp.beam.frf import G_STANDARD, modal_frf
 from warpdamp.beam.update import naive_update, processed_modal_parameters, processed_update
 from warpdamp.errors import ConfigError
+from paths import SHARED
 
-TABLES = json.loads(Path("/work/shared/reference/paper_tables.json").read_text())
+TABLES = json.loads((SHARED / "reference" / "paper_tables.json").read_text())
 F_TEST = np.array([r["f_test_Hz"] for r in TABLES["table2_bare_beam"]])
 Z_TEST = np.array([r["zeta_test"] for r in TABLES["table2_bare_beam"]])
 bare = TABLES["table5_mass_ratio"]["rows"][0]

@@ -1,7 +1,7 @@
 """End to end: config -> ``warpdamp.run`` -> HDF5 ``/acquisition`` -> H1 / half-power -> paper Table 2,
 and ``warpdamp frf`` (PNG, markdown table, UFF 58) on a short particle run, and its bad-input messages.
 
-References are the paper's numbers (``/work/shared/reference/paper_tables.json``: Table 2 test frequencies
+References are the paper's numbers (``shared/reference/paper_tables.json``: Table 2 test frequencies
 and damping, Table 5 bare-beam peaks at 1Z) and, for the CLI outputs, H1 recomputed here with
 ``scipy.signal`` directly from ``/acquisition``.
 
@@ -39,8 +39,9 @@ import warpdamp
 from warpdamp.cli import main
 from warpdamp.post.frf import G0, h1
 from warpdamp.post.modal_params import half_power, mode_table
+from paths import SHARED
 
-_TABLES = Path("/work/shared/reference/paper_tables.json")
+_TABLES = SHARED / "reference" / "paper_tables.json"
 if _TABLES.is_file():
     _T = json.loads(_TABLES.read_text())
     F_TABLE2 = np.array([m["f_test_Hz"] for m in _T["table2_bare_beam"]])

@@ -9,8 +9,9 @@ from warpdamp.errors import WarpdampError
 from warpdamp.post.frf import G0, FrfResult
 from warpdamp.post.uff import (UffError, frf_from_uff, import_frf, read_frf_csv, read_uff58, uff_set_types,
                                write_frf_csv, write_frf_uff)
+from paths import SHARED
 
-SAMPLES = Path("/work/shared/reference/uff")
+SAMPLES = SHARED / "reference" / "uff"
 if not SAMPLES.is_dir():  # the repository's shared/ checkout
     SAMPLES = Path(__file__).resolve().parents[1] / "shared" / "reference" / "uff"
 
