@@ -29,3 +29,25 @@ def catmull_rom(samples: wp.array2d[wp.float64], case: wp.int32, t: wp.float64, 
     b = p0 - wp.float64(2.5) * p1 + wp.float64(2.0) * p2 - half * p3
     c = -half * p0 + half * p2
     return ((a * s + b) * s + c) * s + p1
+
+
+@wp.func
+def catmull_rom_rate(samples: wp.array2d[wp.float64], case: wp.int32, t: wp.float64, rate: wp.float64):
+    """Time derivative [unit/s] of :func:`catmull_rom` at ``t`` (zero outside the record)."""
+    n = samples.shape[1]
+    u = t * rate
+    if u < wp.float64(0.0) or u > wp.float64(n - 1):
+        return wp.float64(0.0)
+    k = wp.int32(wp.floor(u))
+    if k > n - 2:
+        k = n - 2
+    s = u - wp.float64(k)
+    p0 = samples[case, wp.max(k - 1, 0)]
+    p1 = samples[case, k]
+    p2 = samples[case, k + 1]
+    p3 = samples[case, wp.min(k + 2, n - 1)]
+    half = wp.float64(0.5)
+    a = -half * p0 + wp.float64(1.5) * p1 - wp.float64(1.5) * p2 + half * p3
+    b = p0 - wp.float64(2.5) * p1 + wp.float64(2.0) * p2 - half * p3
+    c = -half * p0 + half * p2
+    return ((wp.float64(3.0) * a * s + wp.float64(2.0) * b) * s + c) * rate

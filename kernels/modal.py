@@ -8,7 +8,7 @@ an integer step counter so that 4e7 steps do not drift).
 
 import warp as wp
 
-from .excitation import catmull_rom
+from .excitation import catmull_rom, catmull_rom_rate
 
 wp.set_module_options({"enable_backward": False})
 
@@ -37,6 +37,9 @@ def eval_cell_kinematics(
     cell_dpsi: wp.array2d[wp.float64],
     case_kind: wp.array[wp.int32],
     case_rig: wp.array2d[wp.float64],
+    rig_z: wp.array2d[wp.float64],
+    rig_theta: wp.array2d[wp.float64],
+    rig_rate: wp.float64,
     dt: wp.float64,
     c_stage: wp.float64,
     # State in:
@@ -49,8 +52,12 @@ def eval_cell_kinematics(
     """Heave w [m], rotation theta = dw/dy [rad] and their rates of each cell (one thread per cell).
 
     Beam cases sum the modes; rig cases follow ``case_rig[case] = (z0, vz, A, omega, theta0,
-    theta_rate, Theta, phi)``: ``w = z0 + vz t + A sin(omega t)``,
-    ``theta = theta0 + theta_rate t + Theta sin(omega t + phi)`` (SI units, omega in rad/s).
+    theta_rate, Theta, phi, g_h)``: ``w = z0 + vz t + A sin(omega t) + g_h z_h(t)``,
+    ``theta = theta0 + theta_rate t + Theta sin(omega t + phi) + g_h theta_h(t)`` (SI units, omega in
+    rad/s), with the tabulated history ``z_h = rig_z[case]``, ``theta_h = rig_theta[case]`` sampled at
+    ``rig_rate`` [Hz] from ``t = -1 / rig_rate`` (a linearly extrapolated sample ahead of the user's
+    table, so that the cubic is exact to its order at t = 0) and interpolated by Catmull-Rom cubics
+    (zero outside the table).
     """
     c = wp.tid()
     case = cell_case[c]
@@ -66,6 +73,13 @@ def eval_cell_kinematics(
         ph = om * t + case_rig[case, 7]
         th = case_rig[case, 4] + case_rig[case, 5] * t + case_rig[case, 6] * wp.sin(ph)
         thd = case_rig[case, 5] + case_rig[case, 6] * om * wp.cos(ph)
+        gh = case_rig[case, 8]
+        if gh != wp.float64(0.0):
+            th_ = t + wp.float64(1.0) / rig_rate  # the tables start one sample before t = 0
+            w = w + gh * catmull_rom(rig_z, case, th_, rig_rate)
+            wd = wd + gh * catmull_rom_rate(rig_z, case, th_, rig_rate)
+            th = th + gh * catmull_rom(rig_theta, case, th_, rig_rate)
+            thd = thd + gh * catmull_rom_rate(rig_theta, case, th_, rig_rate)
     else:
         for m in range(modal_q_in.shape[1]):
             w = w + cell_psi[c, m] * modal_q_in[case, m]

@@ -67,6 +67,32 @@ def cell_positions(c: dict) -> np.ndarray:
     return pos
 
 
+def read_rig_history(path, duration: float):
+    """A rig motion history from a CSV file with a header and columns ``t [s], z [m][, theta [rad]]``,
+    uniformly sampled from t = 0 and covering ``duration`` [s]: returns (rate [Hz], z, theta)."""
+    from pathlib import Path
+
+    from .errors import ConfigError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("rig.history", f"no such file: {p}")
+    try:
+        data = np.loadtxt(p, delimiter=",", skiprows=1, ndmin=2)
+    except ValueError as exc:
+        raise ConfigError("rig.history", f"{p}: not a CSV of numbers after one header line ({exc})") from None
+    if data.shape[1] not in (2, 3) or data.shape[0] < 4:
+        raise ConfigError("rig.history", f"{p}: needs columns t, z[, theta] and at least 4 rows")
+    t = data[:, 0]
+    dt = np.diff(t)
+    if abs(t[0]) > 1e-12 or np.any(dt <= 0) or np.ptp(dt) > 1e-6 * dt.mean():
+        raise ConfigError("rig.history", f"{p}: t must start at 0 and be uniformly spaced")
+    if t[-1] < duration:
+        raise ConfigError("rig.history", f"{p}: ends at {t[-1]:g} s, before the record's {duration:g} s")
+    theta = data[:, 2] if data.shape[1] == 3 else None
+    return 1.0 / dt.mean(), data[:, 1], theta
+
+
 def drive_signal(c: dict, duration: float, case_index: int) -> np.ndarray:
     """Drive force samples [N] at ``drive.generation_rate`` covering ``duration`` [s]."""
     from . import drive as drv
@@ -117,8 +143,11 @@ def build(config: Config, device: str | None = None):
             rg = c["rig"]
             om = 2.0 * np.pi * rg["frequency"]
             amp = rg["amplitude"] if rg["acceleration"] is None else rg["acceleration"] * c["run"]["gravity"] / om**2
-            builder.add_rig_case(RigMotion(amplitude=amp, frequency=rg["frequency"],
-                                           theta_amplitude=rg["theta_amplitude"]), xy, particles, contact)
+            motion = RigMotion(amplitude=amp, frequency=rg["frequency"], theta_amplitude=rg["theta_amplitude"])
+            if rg["history"]:
+                motion.history_rate, motion.history_z, motion.history_theta = read_rig_history(
+                    rg["history"], c["run"]["duration"])
+            builder.add_rig_case(motion, xy, particles, contact)
             info["rig_amplitude"] = amp
         else:
             builder.add_beam_case(modal, xy, particles, contact, c["drive"]["position"],

@@ -106,10 +106,13 @@ class RigMotion:
     theta_rate: float = 0.0  # [rad/s]
     theta_amplitude: float = 0.0  # Theta [rad]
     theta_phase: float = 0.0  # phi [rad]
+    history_rate: float = 0.0  # [Hz] sample rate of the tabulated histories (0: none)
+    history_z: np.ndarray | None = None  # [m] heave added to the motion above, at t_k = k / history_rate
+    history_theta: np.ndarray | None = None  # [rad] rotation added likewise
 
     def row(self) -> list:
         return [self.z0, self.vz, self.amplitude, 2.0 * np.pi * self.frequency, self.theta0, self.theta_rate,
-                self.theta_amplitude, self.theta_phase]
+                self.theta_amplitude, self.theta_phase, 1.0 if self.history_rate > 0 else 0.0]
 
 
 @dataclass
@@ -217,6 +220,23 @@ class ModelBuilder:
                   drive_rate=float(drive_rate))
         m.case_kind = arr(np.asarray(kind, dtype=np.int32), wp.int32)
         m.case_rig = wp.array(np.asarray(rig, dtype=np.float64), dtype=wp.float64, device=device)
+        rates = {c.rig.history_rate for c in self.cases if c.rig.history_rate > 0}
+        if len(rates) > 1:
+            raise ValueError("ModelBuilder: rig histories of all cases need one sample rate")
+        n_h = max([len(c.rig.history_z) + 1 for c in self.cases if c.rig.history_rate > 0] or [4])
+        hz, ht = np.zeros((ncase, n_h)), np.zeros((ncase, n_h))
+        def lead(x):  # one linearly extrapolated sample ahead of t = 0 (the kernel starts there)
+            x = np.asarray(x, dtype=np.float64)
+            return np.concatenate([[2.0 * x[0] - x[1]], x])
+
+        for k, c in enumerate(self.cases):
+            if c.rig.history_rate > 0:
+                hz[k, : len(c.rig.history_z) + 1] = lead(c.rig.history_z)
+                if c.rig.history_theta is not None:
+                    ht[k, : len(c.rig.history_theta) + 1] = lead(c.rig.history_theta)
+        m.rig_z = wp.array(hz, dtype=wp.float64, device=device)
+        m.rig_theta = wp.array(ht, dtype=wp.float64, device=device)
+        m.rig_rate = float(rates.pop()) if rates else 1.0
         m.case_contact = wp.array(np.asarray(contact, dtype=np.float64), dtype=wp.float64, device=device)
         m.case_cell_start = arr(np.asarray(cstart, dtype=np.int32), wp.int32)
         m.case_cell_count = arr(np.asarray(ccount, dtype=np.int32), wp.int32)

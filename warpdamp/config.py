@@ -82,6 +82,7 @@ SCHEMA = {
         "acceleration": (None, _NONNEG),  # [-] Gamma = A omega^2 / g (sets the amplitude)
         "theta_amplitude": (0.0, _NONNEG),  # [rad]
         "cells": (1, _POS),  # [-] number of rig cells
+        "history": ("", None),  # CSV "t, z[, theta]" [s, m, rad], uniform t from 0: motion added to the above
     },
     "run": {
         "duration": (0.02, _POS),  # [s] measured record

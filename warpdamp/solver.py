@@ -49,8 +49,9 @@ class SolverRK4:
         if m.n_cells == 0:
             return None
         return wp.launch(eval_cell_kinematics, dim=m.n_cells,
-                         inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_kind, m.case_rig, self._dt,
-                                 wp.float64(c), state.step, state.stage_mq, state.stage_mqd],
+                         inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_kind, m.case_rig, m.rig_z,
+                                 m.rig_theta, wp.float64(m.rig_rate), self._dt, wp.float64(c), state.step,
+                                 state.stage_mq, state.stage_mqd],
                          outputs=[state.cell_kin], device=m.device, record_cmd=record_cmd)
 
     def _reduce(self, state: State, record_cmd: bool = False):

@@ -46,7 +46,13 @@ class Model:
     """0 = beam, 1 = rig (prescribed cell motion), shape (n_cases,)"""
     case_rig: wp.array = None
     """rig motion (z0 [m], vz [m/s], A [m], omega [rad/s], theta0 [rad], theta_rate [rad/s], Theta [rad],
-    phi [rad]), shape (n_cases, 8)"""
+    phi [rad], history gain [-]), shape (n_cases, 9)"""
+    rig_z: wp.array = None
+    """tabulated rig heave history [m] at t_k = k / rig_rate, shape (n_cases, n_history)"""
+    rig_theta: wp.array = None
+    """tabulated rig rotation history [rad], shape (n_cases, n_history)"""
+    rig_rate: float = 1.0
+    """sample rate of the rig histories [Hz]"""
     case_contact: wp.array = None
     """(4/3 E*_pp [Pa], 4/3 E*_pw [Pa], alpha_pp, alpha_pw, mu_pp, mu_pw), shape (n_cases, 6)"""
     case_cell_start: wp.array = None
