@@ -101,3 +101,21 @@ def test_rig_cli_characterizes_and_refuses_bad_files(device, tmp_path, capsys):
     assert float(row[2]) == pytest.approx(total, rel=0.1)  # a bed on the floor moves as one mass
     assert main(["rig", str(tmp_path / "missing.h5")]) == 2
     assert "no such result file" in capsys.readouterr().err
+
+
+def test_warns_when_the_bed_still_compacts(device, tmp_path):
+    """A fill whose deposition left balls perched (seed 4) still has them falling into place after a
+    4 ms settle: the run says so; after 50 ms of settling no ball sinks by a tenth of a radius (measured:
+    0.58 mm, then 4 um)."""
+    base = {"rig": {"enabled": True, "frequency": 100.0, "acceleration": 0.3},
+            "particles": {"per_cell": 6},
+            "run": {"duration": 0.04, "dt": 2e-6, "record_rate": 20000.0, "seed": 4, "device": device}}
+    out = {}
+    for settle in (0.004, 0.05):
+        cfg = dict(base, run=dict(base["run"], settle_time=settle))
+        res = warpdamp.run(warpdamp.load_config(cfg), str(tmp_path / f"s{settle}.h5"), progress=False)
+        with h5py.File(tmp_path / f"s{settle}.h5") as f:
+            out[settle] = (res.summary["max_sinking_m"][0], "warning_case_0" in f.attrs)
+    r = 1.25e-3
+    assert out[0.004][0] > 0.1 * r and out[0.004][1]
+    assert out[0.05][0] < 0.1 * r and not out[0.05][1]

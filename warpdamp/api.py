@@ -300,6 +300,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         summary["fill_fraction"] = ff.tolist()
         writer.static("particles", "fill_fraction", ff, "-", definition="packed-bed height / cell height")
         writer.static("particles", "initial_positions", state.particle_q.numpy()[: model.n_particles], "m")
+        writer.f["particles"].attrs["initial_cell_heave"] = state.cell_kin.numpy()[: max(model.n_cells, 1), 0]
         bare = model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
         if run_c["coupling"] == "subcycle" and not bare:
             from .solver import SolverSubcycle
@@ -320,6 +321,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        wall_s_per_simulated_s=wall / run_c["duration"],
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
+        summary["max_sinking_m"] = _compaction_check(writer, model, state)
         _write_acquisition(writer, model, c, psi_s)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt:
@@ -331,6 +333,36 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     finally:
         writer.close(status, summary)
     return RunResult(output, summary)
+
+
+def _compaction_check(writer, model, state) -> list:
+    """Largest sinking of a ball relative to its cell over the record [m], per case. The random
+    deposition can leave a ball perched that takes up to ~0.1 s to find its place; a ball that sank by
+    more than a tenth of its radius during the record means the record did not start from a settled bed
+    (or the packing rearranged): warn, so that its damping is not read as that of a settled bed."""
+    import sys
+
+    if model.n_particles == 0:
+        return []
+    h = model.host
+    z0 = writer.f["particles/initial_positions"][:, 2]
+    kin0 = writer.f["particles"].attrs["initial_cell_heave"]
+    z1 = state.particle_q.numpy()[: model.n_particles, 2]
+    kin1 = state.cell_kin.numpy()[: model.n_cells, 0]
+    pc = h["particle_cell"]
+    sink = (z0 - kin0[pc]) - (z1 - kin1[pc])
+    out = []
+    for k in range(model.n_cases):
+        sel = h["cell_case"][pc] == k
+        worst = float(np.max(sink[sel])) if np.any(sel) else 0.0
+        out.append(worst)
+        i = np.flatnonzero(sel)[np.argmax(sink[sel])] if np.any(sel) else 0
+        if worst > 0.1 * h["particle_radius"][i]:
+            msg = (f"case {k}: a ball sank by {worst * 1e3:.3g} mm relative to its cell during the record: "
+                   "the bed was still compacting (or rearranged); lengthen run.settle_time for a settled start")
+            print(f"warpdamp: warning: {msg}", file=sys.stderr)
+            writer.f.attrs[f"warning_case_{k}"] = msg
+    return out
 
 
 def _write_static(writer, model, modal, c, sensors_y):
