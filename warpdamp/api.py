@@ -118,6 +118,7 @@ def drive_signal(c: dict, duration: float, case_index: int) -> np.ndarray:
 def build(config: Config, device: str | None = None):
     """Model builder inputs for every case: returns (model, modal model, per-case info)."""
     from .beam import build_modal_model
+    from .beam.sandwich import SandwichSection
     from .builder import ContactParameters, ModelBuilder, RigMotion
     from .geometry import fill_cell
 
@@ -152,9 +153,11 @@ def build(config: Config, device: str | None = None):
         else:
             builder.add_beam_case(modal, xy, particles, contact, c["drive"]["position"],
                                   drive_signal(c, c["run"]["duration"], k))
-            info["beam_mass"] = float(base["beam"]["width"]) * (
-                2 * base["beam"]["face_thickness"] * base["beam"]["face_density"]
-                + base["beam"]["core_thickness"] * base["beam"]["core_density"]) * base["beam"]["length"]
+            b = base["beam"]
+            section = SandwichSection.from_layers(b["width"], b["face_thickness"], b["core_thickness"],
+                                                  b["face_density"], b["face_youngs_modulus"], b["core_density"],
+                                                  b["core_shear_modulus"])
+            info["beam_mass"] = section.rhoA * b["length"]
             info["mass_ratio"] = info["total_particle_mass"] / info["beam_mass"]
         infos.append(info)
     run = base["run"]
@@ -402,7 +405,7 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
         row += 1
         if k in snap_rows:
             q, qd, w = particle_state_numpy(state, model.n_particles)
-            g = writer.f.require_group(f"snapshots/{len(writer.f['snapshots']) if 'snapshots' in writer.f else 0}")
+            g = writer.f.create_group(f"snapshots/{sorted(snap_rows).index(k)}")
             g.attrs["time"] = snap_rows[k]
             g.attrs["units_time"] = "s"
             for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"), ("angular_velocities", w, "rad/s")):

@@ -25,7 +25,7 @@ import numpy as np
 
 from ._version import __version__
 
-_RECORD = {  # name: (units, per-case trailing shape key)
+_RECORD = {  # name: units
     "modal_q": "m", "modal_qd": "m/s", "sensor_displacement": "m", "sensor_velocity": "m/s",
     "drive_impulse": "N s",
 }
@@ -84,7 +84,7 @@ class ResultWriter:
         if n_new == 0:
             return
         for group, items, units in (("energy", energy, ENERGY_UNITS), ("cells", cells, None)):
-            for name, (values) in items.items():
+            for name, values in items.items():
                 key = f"{group}/{name}"
                 if key not in self._ds:
                     u = units or {"force_z": "N", "moment_x": "N m", "impulse_z": "N s"}.get(name, "")
