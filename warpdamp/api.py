@@ -93,7 +93,7 @@ def read_rig_history(path, duration: float):
     return 1.0 / dt.mean(), data[:, 1], theta
 
 
-def drive_signal(c: dict, duration: float, case_index: int) -> np.ndarray:
+def drive_signal(c: dict, duration: float) -> np.ndarray:
     """Drive force samples [N] at ``drive.generation_rate`` covering ``duration`` [s]."""
     from . import drive as drv
 
@@ -102,8 +102,9 @@ def drive_signal(c: dict, duration: float, case_index: int) -> np.ndarray:
     n_dur = duration + 4.0 / fs
     seed = d["seed"] if d["seed"] is not None else c["run"]["seed"]
     if d["type"] == "random":
-        x = drv.random_force(n_dur, fs, rms=d["rms"], band=tuple(d["band"]), seed=int(seed) + 7919 * case_index,
-                             psd=d["psd"])
+        # every case of a sweep sees the same realization unless its seed differs (common random numbers,
+        # so that a parameter study compares the dampers, not the drives)
+        x = drv.random_force(n_dur, fs, rms=d["rms"], band=tuple(d["band"]), seed=int(seed), psd=d["psd"])
     elif d["type"] == "sine":
         x = drv.sine_dwell(n_dur, fs, d["frequency"], d["amplitude"])
     elif d["type"] == "sweep":
@@ -152,7 +153,7 @@ def build(config: Config, device: str | None = None):
             info["rig_amplitude"] = amp
         else:
             builder.add_beam_case(modal, xy, particles, contact, c["drive"]["position"],
-                                  drive_signal(c, c["run"]["duration"], k))
+                                  drive_signal(c, c["run"]["duration"]))
             b = base["beam"]
             section = SandwichSection.from_layers(b["width"], b["face_thickness"], b["core_thickness"],
                                                   b["face_density"], b["face_youngs_modulus"], b["core_density"],
