@@ -24,7 +24,8 @@ def tsuji_normal_force(delta: wp.float64, delta_dot: wp.float64, kn: wp.float64,
     clipped at zero so that a separating contact does not attract. ``delta`` [m] is the overlap
     (> 0 in contact), ``delta_dot`` [m/s] its rate (> 0 approaching).
     """
-    f = kn * wp.pow(delta, wp.float64(1.5)) + eta * wp.pow(delta, wp.float64(0.25)) * delta_dot
+    sq = wp.sqrt(delta)
+    f = kn * delta * sq + eta * wp.sqrt(sq) * delta_dot
     return wp.max(f, _ZERO)
 
 
@@ -46,7 +47,7 @@ def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.fl
 @wp.func
 def elastic_energy(delta: wp.float64, kn: wp.float64):
     """Hertz elastic energy stored in a contact [J]: U = 2/5 k_n delta^(5/2)."""
-    return wp.float64(0.4) * kn * wp.pow(delta, wp.float64(2.5))
+    return wp.float64(0.4) * kn * delta * delta * wp.sqrt(delta)
 
 
 @wp.func
@@ -81,7 +82,7 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     v_t = v_rel - delta_dot * n
     ft = coulomb_friction(v_t, fn, mu, m_star, rate)
     fc = ft - fn * n
-    pn = _HALF * (fn - kn * wp.pow(delta, wp.float64(1.5))) * delta_dot
+    pn = _HALF * (fn - kn * delta * wp.sqrt(delta)) * delta_dot
     pf = -_HALF * wp.dot(ft, v_t)
     return fc, wp.cross(ai * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
 
@@ -94,9 +95,17 @@ def wall_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     heaving by ``w`` [m] and rotated by ``th`` [rad] about x, with rates ``wd``, ``thd`` (paper Eqs.
     8-14, 16, 19, 21-23). Returns the force [N] and torque [N m] on the particle, the vertical force [N]
     and moment about x [N m] on the cell, the dissipated powers [W] and the elastic energy [J]."""
+    return wall_contact_cs(pi, vi, wi, ri, mi, normal, offset, w, wp.cos(th), wp.sin(th), wd, thd, kn_factor, alpha,
+                           mu, rate)
+
+
+@wp.func
+def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                    normal: wp.vec3d, offset: wp.float64, w: wp.float64, cs: wp.float64, sn: wp.float64,
+                    wd: wp.float64, thd: wp.float64, kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64,
+                    rate: wp.float64):
+    """:func:`wall_contact` with the cell rotation given by its cosine ``cs`` and sine ``sn``."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
-    cs = wp.cos(th)
-    sn = wp.sin(th)
     rel = pi - wp.vec3d(_ZERO, _ZERO, w)
     gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
     delta = ri - gap
@@ -116,7 +125,7 @@ def wall_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     # reaction on the cell: -fc at the contact point
     fz = -fc[2]
     mx = -(arm[1] * fc[2] - arm[2] * fc[1])
-    pn = (fn - kw * wp.pow(delta, wp.float64(1.5))) * delta_dot
+    pn = (fn - kw * delta * wp.sqrt(delta)) * delta_dot
     return fc, wp.cross(gap * n, fc), fz, mx, pn, -wp.dot(ft, v_t), elastic_energy(delta, kw)
 
 
