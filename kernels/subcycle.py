@@ -6,31 +6,43 @@ The beam is advanced once per coupling interval of ``n_sub`` particle steps:
    modal state at its start, ``w(tau) = w + w_d tau + w_dd tau^2 / 2`` (and the same for theta), with the
    modal accelerations from the modal equations under the latest cell loads;
 2. ``subcycle_particles``: ``n_sub`` RK4 steps of all particles of a cell against that motion inside one
-   launch, one thread block per cell, the cell's particle pairs and walls spread over the block's lanes;
-   it returns the interval integrals of the cell reactions and dissipated powers;
+   launch, one thread block per cell; it returns the cell's interval integrals of its reactions and
+   dissipated powers;
 3. ``modal_interval``: the exact (first-order-hold) update of every mode over the interval under the
    drive and the interval-mean cell loads, and the ledger terms of the interval.
 
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
-latency-bound work per RK stage rather than a chain of launches. On the CPU the kernel runs with one
-lane per block (Warp's CPU backend has no thread blocks) and gives the same numbers.
+latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's
+particle state lives in shared memory; each particle is served by a group of ``lanes`` threads of one
+warp that split its contact list and sum their forces by warp shuffles. Contact lists are rebuilt at
+every step with a skin (pairs and walls closer than ``skin`` at the step start), and a particle faster
+than ``skin / (4 dt)`` raises a flag, so that no contact can be missed silently. On the CPU the kernel
+runs one lane per block (Warp's CPU backend has no thread blocks): the same code, the same contacts,
+summed in the order of the per-stage kernel.
 """
 
 import warp as wp
 
-from .contact import pair_contact, wall_contact
+from .contact import pair_contact, wall_contact_cs
 from .excitation import catmull_rom
-from .integrate import rk4_particle_update
-from .modal import rk4_weight
+from .modal import rk4_next_c, rk4_weight
 
-wp.set_module_options({"enable_backward": False})
+wp.set_module_options({"enable_backward": False, "max_unroll": 0})
 
-#: values per interaction slot: force (3), torque (3), F_z, M_x, P_normal, P_friction, U_elastic
-SLOT_COLUMNS = 11
-#: columns of the per-particle interval integrals: int F_z dt [N s], int M_x dt [N m s], dissipated
-#: normal and friction energy [J], elastic energy at the interval end [J], int F_z w_d dt [J],
-#: int M_x theta_d dt [J]
+#: columns of a cell's interval integrals: int F_z dt [N s], int M_x dt [N m s], dissipated normal and
+#: friction energy [J], elastic energy at the interval end [J], int F_z w_d dt [J], int M_x theta_d dt [J]
 INTERVAL_COLUMNS = 7
+#: most particles per cell that the shared-memory kernel holds
+MAX_CELL_PARTICLES = 64
+#: contact-list capacity per particle (cell mates plus planes)
+LIST_CAPACITY = 72
+#: most threads per block (the kernel's launch bound)
+MAX_BLOCK = 512
+#: doubles of shared state per particle: stage q, qd, w (0-8), base q, qd, w (9-17), RK4 sums (18-26),
+#: stage force and torque (27-32), radius [m], mass [kg], inverse inertia [1/(kg m^2)] (33-35)
+_STRIDE = wp.constant(36)
+_CAP = wp.constant(LIST_CAPACITY)
+_COUNT_BASE = wp.constant(MAX_CELL_PARTICLES * LIST_CAPACITY)
 
 _SYNC = """
 #if defined(__CUDA_ARCH__)
@@ -45,6 +57,126 @@ def block_sync():
     ...
 
 
+_SHARED_F64 = f"""
+#if defined(__CUDA_ARCH__)
+__shared__ double buf[{MAX_CELL_PARTICLES * 36}];
+#else
+static double buf[{MAX_CELL_PARTICLES * 36}];
+#endif
+if (write) buf[idx] = val;
+return buf[idx];
+"""
+
+
+@wp.func_native(_SHARED_F64)
+def _shared_f64(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
+    """The block's shared particle state (CUDA shared memory; a static buffer on the CPU, whose launches
+    run one block at a time): element ``idx``, set to ``val`` first when ``write``. No barrier."""
+    ...
+
+
+_SHARED_I32 = f"""
+#if defined(__CUDA_ARCH__)
+__shared__ int buf[{MAX_CELL_PARTICLES * LIST_CAPACITY + MAX_CELL_PARTICLES}];
+#else
+static int buf[{MAX_CELL_PARTICLES * LIST_CAPACITY + MAX_CELL_PARTICLES}];
+#endif
+if (write) buf[idx] = val;
+return buf[idx];
+"""
+
+
+@wp.func_native(_SHARED_I32)
+def _shared_i32(idx: wp.int32, val: wp.int32, write: wp.int32) -> wp.int32:
+    """The block's shared contact lists (as :func:`_shared_f64`)."""
+    ...
+
+
+_SHFL_XOR = """
+#if defined(__CUDA_ARCH__)
+return __shfl_xor_sync(0xffffffffu, x, mask);
+#else
+return x;
+#endif
+"""
+
+
+@wp.func_native(_SHFL_XOR)
+def _shfl_xor(x: wp.float64, mask: wp.int32) -> wp.float64:
+    """``x`` of lane ``lane ^ mask`` of the warp (CUDA; all 32 lanes must take part); ``x`` on the CPU."""
+    ...
+
+
+_GROUP_BALLOT = """
+#if defined(__CUDA_ARCH__)
+unsigned int b = __ballot_sync(0xffffffffu, pred != 0);
+unsigned int shift = (threadIdx.x & 31u) & ~((unsigned int)lanes - 1u);
+unsigned int m = lanes >= 32 ? 0xffffffffu : ((1u << lanes) - 1u);
+return (int)((b >> shift) & m);
+#else
+return pred != 0 ? 1 : 0;
+#endif
+"""
+
+
+@wp.func_native(_GROUP_BALLOT)
+def _group_ballot(pred: wp.int32, lanes: wp.int32) -> wp.int32:
+    """Bit ``k`` set where lane ``k`` of this thread's group of ``lanes`` (aligned in its warp) has
+    ``pred``; all 32 lanes of the warp must take part."""
+    ...
+
+
+_POPC_BELOW = """
+unsigned int m = (unsigned int)bits;
+if (n < 32) m &= (1u << n) - 1u;
+#if defined(__CUDA_ARCH__)
+return __popc(m);
+#else
+return __builtin_popcount(m);
+#endif
+"""
+
+
+@wp.func_native(_POPC_BELOW)
+def _popc_below(bits: wp.int32, n: wp.int32) -> wp.int32:
+    """Number of set bits of ``bits`` below bit ``n``."""
+    ...
+
+
+@wp.func
+def _sh_vec(idx: wp.int32):
+    return wp.vec3d(_shared_f64(idx, wp.float64(0.0), 0), _shared_f64(idx + 1, wp.float64(0.0), 0),
+                    _shared_f64(idx + 2, wp.float64(0.0), 0))
+
+
+@wp.func
+def _sh_set_vec(idx: wp.int32, v: wp.vec3d):
+    _shared_f64(idx, v[0], 1)
+    _shared_f64(idx + 1, v[1], 1)
+    _shared_f64(idx + 2, v[2], 1)
+
+
+@wp.func
+def _sh(idx: wp.int32):
+    return _shared_f64(idx, wp.float64(0.0), 0)
+
+
+@wp.func
+def _group_sum(x: wp.float64, lanes: wp.int32):
+    """Sum of ``x`` over the thread's group of ``lanes`` lanes (butterfly: every lane gets the sum)."""
+    acc = x
+    off = lanes / 2
+    while off > 0:
+        acc = acc + _shfl_xor(acc, off)
+        off = off / 2
+    return acc
+
+
+@wp.func
+def _group_sum_vec(v: wp.vec3d, lanes: wp.int32):
+    return wp.vec3d(_group_sum(v[0], lanes), _group_sum(v[1], lanes), _group_sum(v[2], lanes))
+
+
 @wp.func
 def stage_c(s: wp.int32):
     """RK4 stage times as fractions of dt: (0, 1/2, 1/2, 1)."""
@@ -55,170 +187,270 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
-@wp.kernel
-def subcycle_particles(
-    # Model:
-    particle_radius: wp.array[wp.float64],
-    particle_mass: wp.array[wp.float64],
-    particle_inv_inertia: wp.array[wp.float64],
-    cell_case: wp.array[wp.int32],
-    cell_particle_start: wp.array[wp.int32],
-    cell_particle_count: wp.array[wp.int32],
-    plane_normal: wp.array[wp.vec3d],
-    plane_offset: wp.array[wp.float64],
-    case_contact: wp.array2d[wp.float64],
-    friction_rate: wp.float64,
-    gravity: wp.vec3d,
-    dt: wp.float64,
-    n_sub: wp.int32,
-    lanes: wp.int32,
-    slots_per_particle: wp.int32,
-    # State in:
-    cell_coef_in: wp.array2d[wp.float64],
-    # State (in place):
-    q0: wp.array[wp.vec3d],
-    qd0: wp.array[wp.vec3d],
-    w0: wp.array[wp.vec3d],
-    q_stage: wp.array[wp.vec3d],
-    qd_stage: wp.array[wp.vec3d],
-    w_stage: wp.array[wp.vec3d],
-    acc_q: wp.array[wp.vec3d],
-    acc_qd: wp.array[wp.vec3d],
-    acc_w: wp.array[wp.vec3d],
-    slot: wp.array2d[wp.float64],
-    # Out:
-    particle_int_out: wp.array2d[wp.float64],
-):
-    """``n_sub`` RK4 steps of the particles of cell ``tid // lanes``, lane ``tid % lanes``.
+def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1):
+    """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
+    at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
+    more resident blocks; one compiled variant per pair, made on first use)."""
+    key = (int(max_threads), int(min_blocks))
+    if key not in _VARIANTS:
 
-    ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
-    the interval start. Every (particle, partner) pair of the cell is one slot, partners being the
-    other particles (in index order) and then the planes; slots are computed in parallel, then each
-    particle sums its slots in order (the same order as ``eval_particle_forces``) and is advanced.
-    """
-    tid = wp.tid()
-    c = tid / lanes
-    lane = tid - c * lanes
-    case = cell_case[c]
-    start = cell_particle_start[c]
-    count = cell_particle_count[c]
-    n_planes = plane_offset.shape[0]
-    n_int = count + n_planes
-    kpp = case_contact[case, 0]
-    kpw = case_contact[case, 1]
-    a_pp = case_contact[case, 2]
-    a_pw = case_contact[case, 3]
-    mu_pp = case_contact[case, 4]
-    mu_pw = case_contact[case, 5]
-    cw = cell_coef_in[c, 0]
-    cwd = cell_coef_in[c, 1]
-    cwdd = cell_coef_in[c, 2]
-    cth = cell_coef_in[c, 3]
-    cthd = cell_coef_in[c, 4]
-    cthdd = cell_coef_in[c, 5]
-    zero = wp.float64(0.0)
-    half = wp.float64(0.5)
-    h6 = dt / wp.float64(6.0)
-    for p in range(lane, count, lanes):
-        for k in range(INTERVAL_COLUMNS):
-            particle_int_out[start + p, k] = zero
-    for step in range(n_sub):
-        for s in range(4):
-            tau = (wp.float64(step) + stage_c(s)) * dt
-            w = cw + (cwd + half * cwdd * tau) * tau
-            wd = cwd + cwdd * tau
-            th = cth + (cthd + half * cthdd * tau) * tau
-            thd = cthd + cthdd * tau
-            for sl in range(lane, count * n_int, lanes):
-                p = sl / n_int
-                k = sl - p * n_int
-                i = start + p
-                row = i * slots_per_particle + k
-                fc = wp.vec3d(zero, zero, zero)
-                tc = wp.vec3d(zero, zero, zero)
-                fz = zero
-                mx = zero
-                pn = zero
-                pf = zero
-                u = zero
-                if k < count:
-                    if k != p:
-                        j = start + k
-                        fc, tc, pn, pf, u = pair_contact(q_stage[i], qd_stage[i], w_stage[i], particle_radius[i],
-                                                         particle_mass[i], q_stage[j], qd_stage[j], w_stage[j],
-                                                         particle_radius[j], particle_mass[j], kpp, a_pp, mu_pp,
-                                                         friction_rate)
-                else:
-                    kp = k - count
-                    fc, tc, fz, mx, pn, pf, u = wall_contact(q_stage[i], qd_stage[i], w_stage[i], particle_radius[i],
-                                                             particle_mass[i], plane_normal[kp], plane_offset[kp],
-                                                             w, th, wd, thd, kpw, a_pw, mu_pw, friction_rate)
-                slot[row, 0] = fc[0]
-                slot[row, 1] = fc[1]
-                slot[row, 2] = fc[2]
-                slot[row, 3] = tc[0]
-                slot[row, 4] = tc[1]
-                slot[row, 5] = tc[2]
-                slot[row, 6] = fz
-                slot[row, 7] = mx
-                slot[row, 8] = pn
-                slot[row, 9] = pf
-                slot[row, 10] = u
+        def subcycle_particles(
+            # Model:
+            particle_radius: wp.array[wp.float64],
+            particle_mass: wp.array[wp.float64],
+            particle_inv_inertia: wp.array[wp.float64],
+            cell_case: wp.array[wp.int32],
+            cell_particle_start: wp.array[wp.int32],
+            cell_particle_count: wp.array[wp.int32],
+            plane_normal: wp.array[wp.vec3d],
+            plane_offset: wp.array[wp.float64],
+            case_contact: wp.array2d[wp.float64],
+            friction_rate: wp.float64,
+            gravity: wp.vec3d,
+            dt: wp.float64,
+            n_sub: wp.int32,
+            lanes: wp.int32,
+            skin: wp.float64,
+            # State in:
+            cell_coef_in: wp.array2d[wp.float64],
+            # State (in place):
+            particle_q: wp.array[wp.vec3d],
+            particle_qd: wp.array[wp.vec3d],
+            particle_w: wp.array[wp.vec3d],
+            stage_q: wp.array[wp.vec3d],
+            stage_qd: wp.array[wp.vec3d],
+            stage_w: wp.array[wp.vec3d],
+            # Out:
+            cell_int_out: wp.array2d[wp.float64],
+            flag_out: wp.array[wp.int32],
+        ):
+            """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
+            threads: particle ``p`` is served by group ``p % groups``, lane ``sub`` of a group takes every
+            ``lanes``-th entry of the particle's contact list).
+
+            ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
+            the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``) and adds 1 to
+            ``flag_out[0]`` for every particle stage faster than ``skin / (4 dt)`` (the contact lists may then
+            have missed a contact). Particle state arrays are read at the start and written at the end.
+            """
+            c, local = wp.tid()
+            groups = wp.block_dim() / lanes
+            g = local / lanes
+            sub = local - g * lanes
+            case = cell_case[c]
+            start = cell_particle_start[c]
+            count = cell_particle_count[c]
+            n_planes = plane_offset.shape[0]
+            n_cand = count + n_planes
+            p_end = ((count + groups - 1) / groups) * groups  # the same trip count for every lane of the block
+            n_it = (n_cand + lanes - 1) / lanes
+            kpp = case_contact[case, 0]
+            kpw = case_contact[case, 1]
+            a_pp = case_contact[case, 2]
+            a_pw = case_contact[case, 3]
+            mu_pp = case_contact[case, 4]
+            mu_pw = case_contact[case, 5]
+            cw = cell_coef_in[c, 0]
+            cwd = cell_coef_in[c, 1]
+            cwdd = cell_coef_in[c, 2]
+            cth = cell_coef_in[c, 3]
+            cthd = cell_coef_in[c, 4]
+            cthdd = cell_coef_in[c, 5]
+            zero = wp.float64(0.0)
+            zv = wp.vec3d(zero, zero, zero)
+            half = wp.float64(0.5)
+            h6 = dt / wp.float64(6.0)
+            v_lim = skin / (wp.float64(4.0) * dt)
+            # load the cell into shared memory
+            for p in range(g, count, groups):
+                if sub == 0:
+                    i = start + p
+                    bp = p * _STRIDE
+                    _sh_set_vec(bp, particle_q[i])
+                    _sh_set_vec(bp + 3, particle_qd[i])
+                    _sh_set_vec(bp + 6, particle_w[i])
+                    _sh_set_vec(bp + 9, particle_q[i])
+                    _sh_set_vec(bp + 12, particle_qd[i])
+                    _sh_set_vec(bp + 15, particle_w[i])
+                    _sh_set_vec(bp + 18, zv)
+                    _sh_set_vec(bp + 21, zv)
+                    _sh_set_vec(bp + 24, zv)
+                    _shared_f64(bp + 33, particle_radius[i], 1)
+                    _shared_f64(bp + 34, particle_mass[i], 1)
+                    _shared_f64(bp + 35, particle_inv_inertia[i], 1)
             block_sync()
-            b = rk4_weight(s)
-            for p in range(lane, count, lanes):
-                i = start + p
-                f = wp.vec3d(zero, zero, zero)
-                tq = wp.vec3d(zero, zero, zero)
-                fz = zero
-                mx = zero
-                pn = zero
-                pf = zero
-                u = zero
-                for k in range(n_int):
-                    row = i * slots_per_particle + k
-                    f = f + wp.vec3d(slot[row, 0], slot[row, 1], slot[row, 2])
-                    tq = tq + wp.vec3d(slot[row, 3], slot[row, 4], slot[row, 5])
-                    fz = fz + slot[row, 6]
-                    mx = mx + slot[row, 7]
-                    pn = pn + slot[row, 8]
-                    pf = pf + slot[row, 9]
-                    u = u + slot[row, 10]
-                rk4_particle_update(i, s, dt, qd_stage[i], f / particle_mass[i] + gravity,
-                                    tq * particle_inv_inertia[i], q0, qd0, w0, q_stage, qd_stage, w_stage,
-                                    acc_q, acc_qd, acc_w)
-                # interval integrals by the same RK4 quadrature
-                bh = b * h6
-                particle_int_out[i, 0] = particle_int_out[i, 0] + bh * fz
-                particle_int_out[i, 1] = particle_int_out[i, 1] + bh * mx
-                particle_int_out[i, 2] = particle_int_out[i, 2] + bh * pn
-                particle_int_out[i, 3] = particle_int_out[i, 3] + bh * pf
-                particle_int_out[i, 4] = u
-                particle_int_out[i, 5] = particle_int_out[i, 5] + bh * fz * wd
-                particle_int_out[i, 6] = particle_int_out[i, 6] + bh * mx * thd
+            i_fz = zero
+            i_mx = zero
+            i_pn = zero
+            i_pf = zero
+            i_u = zero
+            i_pz = zero
+            i_pm = zero
+            for step in range(n_sub):
+                # contact lists from the state at the step start
+                tau0 = wp.float64(step) * dt
+                w0 = cw + (cwd + half * cwdd * tau0) * tau0
+                th0 = cth + (cthd + half * cthdd * tau0) * tau0
+                cs0 = wp.cos(th0)
+                sn0 = wp.sin(th0)
+                for p in range(g, p_end, groups):
+                    bp = p * _STRIDE
+                    pi = zv
+                    ri = zero
+                    if p < count:
+                        pi = _sh_vec(bp)
+                        ri = _sh(bp + 33)
+                    n_list = wp.int32(0)
+                    for it in range(n_it):
+                        k = it * lanes + sub
+                        pred = wp.int32(0)
+                        if p < count and k < n_cand and k != p:
+                            if k < count:
+                                d = _sh_vec(k * _STRIDE) - pi
+                                reach = ri + _sh(k * _STRIDE + 33) + skin
+                                if wp.dot(d, d) < reach * reach:
+                                    pred = 1
+                            else:
+                                kp = k - count
+                                nrm = plane_normal[kp]
+                                rel = pi - wp.vec3d(zero, zero, w0)
+                                # the plane's normal in inertial axes: rotate the body normal by theta
+                                n_in = wp.vec3d(nrm[0], cs0 * nrm[1] - sn0 * nrm[2], sn0 * nrm[1] + cs0 * nrm[2])
+                                gap = plane_offset[kp] - wp.dot(n_in, rel)
+                                if gap < ri + skin:
+                                    pred = 1
+                        bits = _group_ballot(pred, lanes)
+                        if pred != 0:
+                            _shared_i32(p * _CAP + n_list + _popc_below(bits, sub), k, 1)
+                        n_list = n_list + _popc_below(bits, 32)
+                    if p < count and sub == 0:
+                        _shared_i32(_COUNT_BASE + p, n_list, 1)
+                block_sync()
+                for s in range(4):
+                    tau = (wp.float64(step) + stage_c(s)) * dt
+                    w = cw + (cwd + half * cwdd * tau) * tau
+                    wd = cwd + cwdd * tau
+                    th = cth + (cthd + half * cthdd * tau) * tau
+                    thd = cthd + cthdd * tau
+                    cs = wp.cos(th)
+                    sn = wp.sin(th)
+                    bh = rk4_weight(s) * h6
+                    last = s == 3 and step == n_sub - 1
+                    for p in range(g, p_end, groups):
+                        f = zv
+                        tq = zv
+                        if p < count:
+                            bp = p * _STRIDE
+                            pi = _sh_vec(bp)
+                            vi = _sh_vec(bp + 3)
+                            wi = _sh_vec(bp + 6)
+                            ri = _sh(bp + 33)
+                            mi = _sh(bp + 34)
+                            n_list = _shared_i32(_COUNT_BASE + p, 0, 0)
+                            for e in range(sub, n_list, lanes):
+                                k = _shared_i32(p * _CAP + e, 0, 0)
+                                if k < count:
+                                    bk = k * _STRIDE
+                                    fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk), _sh_vec(bk + 3),
+                                                                     _sh_vec(bk + 6), _sh(bk + 33), _sh(bk + 34), kpp,
+                                                                     a_pp, mu_pp, friction_rate)
+                                    f = f + fc
+                                    tq = tq + tc
+                                    i_pn = i_pn + bh * pn
+                                    i_pf = i_pf + bh * pf
+                                    if last:
+                                        i_u = i_u + u
+                                else:
+                                    kp = k - count
+                                    fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
+                                                                                plane_offset[kp], w, cs, sn, wd, thd, kpw,
+                                                                                a_pw, mu_pw, friction_rate)
+                                    f = f + fc
+                                    tq = tq + tc
+                                    i_fz = i_fz + bh * fz
+                                    i_mx = i_mx + bh * mx
+                                    i_pz = i_pz + bh * fz * wd
+                                    i_pm = i_pm + bh * mx * thd
+                                    i_pn = i_pn + bh * pn
+                                    i_pf = i_pf + bh * pf
+                                    if last:
+                                        i_u = i_u + u
+                        f = _group_sum_vec(f, lanes)
+                        tq = _group_sum_vec(tq, lanes)
+                        if p < count and sub == 0:
+                            _sh_set_vec(p * _STRIDE + 27, f)
+                            _sh_set_vec(p * _STRIDE + 30, tq)
+                    block_sync()
+                    b = rk4_weight(s)
+                    for p in range(g, count, groups):
+                        if sub == 0:
+                            bp = p * _STRIDE
+                            dq = _sh_vec(bp + 3)
+                            dqd = _sh_vec(bp + 27) / _sh(bp + 34) + gravity
+                            dw = _sh_vec(bp + 30) * _sh(bp + 35)
+                            aq = _sh_vec(bp + 18) + b * dq
+                            aqd = _sh_vec(bp + 21) + b * dqd
+                            aw = _sh_vec(bp + 24) + b * dw
+                            if s < 3:
+                                cn = rk4_next_c(s) * dt
+                                _sh_set_vec(bp, _sh_vec(bp + 9) + cn * dq)
+                                _sh_set_vec(bp + 3, _sh_vec(bp + 12) + cn * dqd)
+                                _sh_set_vec(bp + 6, _sh_vec(bp + 15) + cn * dw)
+                                _sh_set_vec(bp + 18, aq)
+                                _sh_set_vec(bp + 21, aqd)
+                                _sh_set_vec(bp + 24, aw)
+                            else:
+                                qn = _sh_vec(bp + 9) + h6 * aq
+                                qdn = _sh_vec(bp + 12) + h6 * aqd
+                                wn = _sh_vec(bp + 15) + h6 * aw
+                                _sh_set_vec(bp, qn)
+                                _sh_set_vec(bp + 3, qdn)
+                                _sh_set_vec(bp + 6, wn)
+                                _sh_set_vec(bp + 9, qn)
+                                _sh_set_vec(bp + 12, qdn)
+                                _sh_set_vec(bp + 15, wn)
+                                _sh_set_vec(bp + 18, zv)
+                                _sh_set_vec(bp + 21, zv)
+                                _sh_set_vec(bp + 24, zv)
+                            v = _sh_vec(bp + 3)
+                            if wp.dot(v, v) > v_lim * v_lim:
+                                wp.atomic_add(flag_out, 0, 1)
+                    block_sync()
+            # write the cell back
+            for p in range(g, count, groups):
+                if sub == 0:
+                    i = start + p
+                    bp = p * _STRIDE
+                    particle_q[i] = _sh_vec(bp + 9)
+                    particle_qd[i] = _sh_vec(bp + 12)
+                    particle_w[i] = _sh_vec(bp + 15)
+                    stage_q[i] = _sh_vec(bp + 9)
+                    stage_qd[i] = _sh_vec(bp + 12)
+                    stage_w[i] = _sh_vec(bp + 15)
+            s_fz = wp.tile_sum(wp.tile(i_fz))
+            s_mx = wp.tile_sum(wp.tile(i_mx))
+            s_pn = wp.tile_sum(wp.tile(i_pn))
+            s_pf = wp.tile_sum(wp.tile(i_pf))
+            s_u = wp.tile_sum(wp.tile(i_u))
+            s_pz = wp.tile_sum(wp.tile(i_pz))
+            s_pm = wp.tile_sum(wp.tile(i_pm))
+            if local == 0:
+                cell_int_out[c, 0] = s_fz[0]
+                cell_int_out[c, 1] = s_mx[0]
+                cell_int_out[c, 2] = s_pn[0]
+                cell_int_out[c, 3] = s_pf[0]
+                cell_int_out[c, 4] = s_u[0]
+                cell_int_out[c, 5] = s_pz[0]
+                cell_int_out[c, 6] = s_pm[0]
+            # the next launch reuses the shared buffers
             block_sync()
 
+        _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key, module="unique",
+                                   module_options={"enable_backward": False, "max_unroll": 0})
+    return _VARIANTS[key]
 
-@wp.kernel
-def reduce_cell_intervals(
-    # Model:
-    cell_particle_start: wp.array[wp.int32],
-    cell_particle_count: wp.array[wp.int32],
-    # State in:
-    particle_int_in: wp.array2d[wp.float64],
-    # Out:
-    cell_int_out: wp.array2d[wp.float64],
-):
-    """Sum the particles' interval integrals per cell (one tile block per cell)."""
-    c, lane = wp.tid()
-    s = cell_particle_start[c]
-    n = cell_particle_count[c]
-    for k in range(INTERVAL_COLUMNS):
-        acc = wp.float64(0.0)
-        for p in range(lane, n, wp.block_dim()):
-            acc = acc + particle_int_in[s + p, k]
-        tot = wp.tile_sum(wp.tile(acc))
-        wp.tile_store(cell_int_out[c], tot, offset=k)
+
+_VARIANTS = {}
 
 
 @wp.kernel

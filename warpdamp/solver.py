@@ -36,6 +36,10 @@ class SolverRK4:
             (no host work per stage); ignored on the CPU, which runs the recorded launches eagerly
     """
 
+    #: lanes of the tile blocks of the reductions (per cell over modes or particles, per mode over
+    #: cells, per case over cells and particles); the CPU runs them with one lane
+    block_dim = 32
+
     def __init__(self, model: Model, use_graph: bool = True):
         self.model = model
         self._dt = wp.float64(model.dt)
@@ -48,20 +52,22 @@ class SolverRK4:
         m = self.model
         if m.n_cells == 0:
             return None
-        return wp.launch(eval_cell_kinematics, dim=m.n_cells,
-                         inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_kind, m.case_rig, m.rig_z,
-                                 m.rig_theta, wp.float64(m.rig_rate), self._dt, wp.float64(c), state.step,
-                                 state.stage_mq, state.stage_mqd],
-                         outputs=[state.cell_kin], device=m.device, record_cmd=record_cmd)
+        return wp.launch_tiled(eval_cell_kinematics, dim=[m.n_cells],
+                               inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_kind, m.case_rig, m.rig_z,
+                                       m.rig_theta, wp.float64(m.rig_rate), self._dt, wp.float64(c), state.step,
+                                       state.stage_mq, state.stage_mqd],
+                               outputs=[state.cell_kin], block_dim=self.block_dim, device=m.device,
+                               record_cmd=record_cmd)
 
     def _reduce(self, state: State, record_cmd: bool = False):
         m = self.model
         if m.n_cells == 0:
             return None
-        return wp.launch(reduce_cell_loads, dim=m.n_cells,
-                         inputs=[m.cell_particle_start, m.cell_particle_count, state.cell_kin,
-                                 state.particle_reaction],
-                         outputs=[state.cell_load], device=m.device, record_cmd=record_cmd)
+        return wp.launch_tiled(reduce_cell_loads, dim=[m.n_cells],
+                               inputs=[m.cell_particle_start, m.cell_particle_count, state.cell_kin,
+                                       state.particle_reaction],
+                               outputs=[state.cell_load], block_dim=self.block_dim, device=m.device,
+                               record_cmd=record_cmd)
 
     def _stage(self, state: State, s: int, record_cmd: bool = False) -> list:
         """Launch (or, with ``record_cmd``, record and return without running) the kernels of stage ``s``."""
@@ -77,23 +83,24 @@ class SolverRK4:
                                state.stage_qd, state.stage_w, state.acc_q, state.acc_qd, state.acc_w],
                       device=m.device, record_cmd=record_cmd))
         out.append(self._reduce(state, record_cmd))
-        out.append(wp.launch(modal_stage, dim=(m.n_cases, m.n_modes),
+        out.append(wp.launch_tiled(modal_stage, dim=[m.n_cases, m.n_modes],
                   inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi, m.modal_omega,
                           m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples, wp.float64(m.drive_rate),
                           wp.float64(1.0 if m.moment_feedback else 0.0), self._dt, wp.float64(_C[s]), s,
                           state.step, state.cell_load],
                   outputs=[state.modal_q, state.modal_qd, state.stage_mq, state.stage_mqd, state.modal_acc,
-                           state.mode_power], device=m.device, record_cmd=record_cmd))
-        out.append(wp.launch(energy_stage, dim=m.n_cases,
-                             inputs=[m.case_cell_start, m.case_cell_count, self._dt, s, state.cell_load,
-                                     state.mode_power],
-                             outputs=[state.energy, state.energy_acc, state.step], device=m.device,
-                             record_cmd=record_cmd))
+                           state.mode_power], block_dim=self.block_dim, device=m.device, record_cmd=record_cmd))
+        out.append(wp.launch_tiled(energy_stage, dim=[m.n_cases],
+                                   inputs=[m.case_cell_start, m.case_cell_count, self._dt, s, state.cell_load,
+                                           state.mode_power],
+                                   outputs=[state.energy, state.energy_acc, state.step], block_dim=self.block_dim,
+                                   device=m.device, record_cmd=record_cmd))
         return [cmd for cmd in out if cmd is not None]
 
     def _recorded_step(self, state: State):
-        """The 4 stages' launches, recorded once per state (``wp.launch(record_cmd=True)``) so that
-        replaying a step costs no argument packing."""
+        """The 4 stages' launches, recorded once per state (``record_cmd=True``, which ``wp.launch_tiled``
+        passes on to ``wp.launch`` with the lane dimension appended) so that replaying a step costs no
+        argument packing."""
         cached = getattr(state, "_recorded_step", None)
         if cached is not None and cached[0] is self:
             return cached[1]
@@ -146,14 +153,15 @@ class RecordBuffer:
         self.case = wp.zeros((self.capacity, model.n_cases, SAMPLE_COLUMNS), dtype=wp.float64, device=d)
 
     def sample(self, solver: SolverRK4, state: State, row: int):
+        """Evaluate the loads of ``state`` and write its sample into row ``row`` (one tile block per case)."""
         m = solver.model
         solver.evaluate(state)
-        wp.launch(record_sample, dim=m.n_cases,
-                  inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
-                          m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
-                          state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
-                          state.cell_load],
-                  outputs=[self.q, self.qd, self.case], device=m.device)
+        wp.launch_tiled(record_sample, dim=[m.n_cases],
+                        inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
+                                m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
+                                state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
+                                state.cell_load],
+                        outputs=[self.q, self.qd, self.case], block_dim=SolverRK4.block_dim, device=m.device)
 
     def numpy(self, n: int):
         """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, 12)."""
@@ -206,13 +214,19 @@ class SolverSubcycle:
     Args:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
-        lanes: threads per cell block on CUDA (default: 32 for up to 16 cases of 80 cells, else 8); 1 on
-            the CPU
+        lanes: threads per particle on CUDA, a power of two up to 32 (default: 16 for up to 160 cells,
+            else 4); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
+        skin: contact-list skin [m] (default: a tenth of the smallest particle radius); a particle faster
+            than ``skin / (4 dt)`` makes :meth:`check` raise
+        min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
+            means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
+            many as 128 registers per thread allow.
     """
 
-    def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True):
-        from .kernels.subcycle import INTERVAL_COLUMNS, SLOT_COLUMNS
+    def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
+                 skin: float | None = None, min_blocks: int | None = None):
+        from .kernels.subcycle import INTERVAL_COLUMNS, LIST_CAPACITY, MAX_BLOCK, MAX_CELL_PARTICLES
 
         if np.any(model.host["case_kind"] != 0):
             raise ValueError("subcycled coupling needs beam cases (rig cases use the per-stage solver)")
@@ -220,21 +234,39 @@ class SolverSubcycle:
         self.n_sub = int(n_sub)
         if self.n_sub < 1:
             raise ValueError("subcycle steps must be >= 1")
+        counts = model.host["cell_particle_count"]
+        max_count = int(counts.max()) if len(counts) else 0
+        n_planes = int(model.host["shape"].n_planes)
+        if max_count > MAX_CELL_PARTICLES or max_count + n_planes > LIST_CAPACITY:
+            raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
+                             f"{LIST_CAPACITY} contacts per particle); this model has {max_count} in a cell "
+                             "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         if lanes is None:
-            lanes = (32 if model.n_cells <= 1280 else 8) if cuda else 1
-        self.lanes = int(lanes) if cuda else 1
+            lanes = (16 if model.n_cells <= 160 else 4) if cuda else 1
+        lanes = int(lanes) if cuda else 1
+        if lanes < 1 or lanes > 32 or lanes & (lanes - 1):
+            raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes}")
+        # groups of `lanes` threads, one per particle, filling whole warps, at most MAX_BLOCK threads
+        while lanes > 1 and -(-max(max_count, 1) * lanes // 32) * 32 > MAX_BLOCK:
+            lanes //= 2
+        self.lanes = lanes
+        self.block_dim = 1 if not cuda else -(-max(max_count, 1) * lanes // 32) * 32
+        self.max_threads = next(b for b in (32, 64, 128, 256, 512) if b >= self.block_dim)
+        if min_blocks is None:
+            sms = model.device.sm_count if cuda else 1
+            min_blocks = 1 if model.n_cells <= sms else max(1, 512 // self.max_threads)
+        self.min_blocks = int(min_blocks)
+        radius = model.host.get("particle_radius")
+        r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
+        self.skin = float(skin) if skin is not None else 0.1 * r_min
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
-        counts = model.host["cell_particle_count"]
-        self.slots_per_particle = int((counts.max() if len(counts) else 0) + model.host["shape"].n_planes)
-        n = max(model.n_particles, 1)
-        self.slot = wp.zeros((n * self.slots_per_particle, SLOT_COLUMNS), dtype=wp.float64, device=d)
-        self.particle_int = wp.zeros((n, INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
+        self.flag = wp.zeros(1, dtype=wp.int32, device=d)
         h = model.host
         prop = foh_propagator(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt)
         self.propagator = wp.array(prop, dtype=wp.float64, device=d)
@@ -242,6 +274,14 @@ class SolverSubcycle:
         self._g = wp.vec3d(*model.gravity)
         self._graphs = {}
         self._ready = set()
+
+    def check(self):
+        """Raise if a particle moved too fast for the contact lists since the solver was made."""
+        n = int(self.flag.numpy()[0])
+        if n:
+            raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 dt) = "
+                               f"{self.skin / (4 * self.model.dt):.3g} m/s, so a contact may have been missed; "
+                               "use a larger skin or the per-stage coupling")
 
     def evaluate(self, state: State):
         """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`)."""
@@ -277,28 +317,18 @@ class SolverSubcycle:
         self._ready.add(id(state))
 
     def _interval(self, state: State):
-        from .kernels.subcycle import (
-            cell_predictor,
-            energy_interval,
-            modal_interval,
-            reduce_cell_intervals,
-            subcycle_particles,
-        )
+        from .kernels.subcycle import cell_predictor, energy_interval, modal_interval, subcycle_particles_kernel
 
         m = self.model
         if m.n_particles:
-            wp.launch(subcycle_particles, dim=m.n_cells * self.lanes,
+            wp.launch(subcycle_particles_kernel(self.max_threads, self.min_blocks), dim=(m.n_cells, self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub, self.lanes,
-                              self.slots_per_particle, self.cell_coef],
+                              wp.float64(self.skin), self.cell_coef],
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
-                               state.stage_w, state.acc_q, state.acc_qd, state.acc_w, self.slot, self.particle_int],
-                      block_dim=self.lanes, device=m.device)
-        if m.n_cells:
-            wp.launch_tiled(reduce_cell_intervals, dim=[m.n_cells],
-                            inputs=[m.cell_particle_start, m.cell_particle_count, self.particle_int],
-                            outputs=[self.cell_int], block_dim=32, device=m.device)
+                               state.stage_w, self.cell_int, self.flag],
+                      block_dim=self.block_dim, device=m.device)
         wp.launch_tiled(modal_interval, dim=[m.n_cases, m.n_modes],
                         inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
                                 m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
