@@ -326,6 +326,14 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
         summary["max_sinking_m"] = _compaction_check(writer, model, state)
+        if hasattr(solver, "check"):
+            try:
+                solver.check()
+            except RuntimeError as exc:  # the record is kept, marked
+                import sys
+
+                print(f"warpdamp: warning: {exc}", file=sys.stderr)
+                writer.f.attrs["warning_contact_lists"] = str(exc)
         _write_acquisition(writer, model, c, psi_s)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt:

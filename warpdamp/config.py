@@ -96,7 +96,7 @@ SCHEMA = {
         "cuda_graph": (True, bool),  # on CUDA, replay the steps between recorder samples as a graph
         "coupling": ("stage", ("stage", "subcycle")),  # beam-particle coupling: every RK stage (reference)
         "subcycle_steps": (10, _POS),  # [-] coupling "subcycle": particle steps per beam update
-        "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per cell (0: automatic)
+        "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per particle, a power of 2 up to 32 (0: automatic)
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
