@@ -47,3 +47,50 @@ def test_subcycle_converges_to_the_per_stage_reference():
     assert errors[0] < 1e-4
     assert errors[2] < 2e-3
     assert errors[0] < errors[2]
+
+
+def _settled(per_cell=18):
+    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
+                                "particles": {"per_cell": per_cell},
+                                "run": {"duration": 0.01, "settle_time": 0.002}})
+    model, _, _ = build(cfg, "cpu")
+    st = model.state()
+    ref = SolverRK4(model)
+    settle(model, st, ref, 0.002)
+    static_equilibrium(model, st, ref)
+    return model, st
+
+
+def _copy(model, st):
+    out = model.state()
+    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "step"):
+        getattr(out, name).assign(getattr(st, name))
+    out.sync_stage()
+    return out
+
+
+def test_contact_lists_miss_no_contact():
+    """The per-step contact lists with the default skin give bitwise the same run as lists holding every
+    cell mate and plane (a skin larger than the cell), i.e. the brute-force pair loop."""
+    model, st = _settled()
+    a, b = _copy(model, st), _copy(model, st)
+    SolverSubcycle(model, n_sub=5).step(a, 500)
+    SolverSubcycle(model, n_sub=5, skin=1.0).step(b, 500)
+    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"):
+        assert np.array_equal(getattr(a, name).numpy(), getattr(b, name).numpy()), name
+
+
+def test_contact_list_speed_guard_raises():
+    """A particle faster than skin / (4 dt) could outrun its contact list: check() must say so."""
+    model, st = _settled(6)
+    solver = SolverSubcycle(model, n_sub=5, skin=1e-6)  # limit 0.25 m/s
+    qd = st.particle_qd.numpy()
+    qd[0] = (0.0, 0.0, 1.0)
+    st.particle_qd.assign(qd)
+    st.sync_stage()
+    solver.step(st, 5)
+    with pytest.raises(RuntimeError, match="contact may have been missed"):
+        solver.check()
+    quiet = SolverSubcycle(model, n_sub=5)
+    quiet.step(_settled(6)[1], 5)
+    quiet.check()
