@@ -34,34 +34,49 @@ def record_sample(
     rec_case: wp.array3d[wp.float64],
 ):
     """Copy case ``case``'s modal state and ledger into row ``row`` of the buffers and sum its
-    particles' energies (one thread per case). ``cell_load`` must hold the loads of the current state."""
-    case = wp.tid()
-    for m in range(modal_q.shape[1]):
+    particles' energies and its cells' loads (one tile block per case, lanes over the modes, the
+    cells and the particles; lane 0 writes the sums). The particles of a case are the contiguous range
+    from its first cell's ``cell_particle_start`` to its last cell's end (cells of a case are
+    contiguous and each cell's particles follow the previous cell's, as ``ModelBuilder`` lays them
+    out). ``cell_load`` must hold the loads of the current state."""
+    case, lane = wp.tid()
+    nb = wp.block_dim()
+    for m in range(lane, modal_q.shape[1], nb):
         rec_q[row, case, m] = modal_q[case, m]
         rec_qd[row, case, m] = modal_qd[case, m]
-    for k in range(8):
+    for k in range(lane, 8, nb):
         rec_case[row, case, k] = energy[case, k]
-    ke = wp.float64(0.0)
-    pe = wp.float64(0.0)
     ue = wp.float64(0.0)
     fz = wp.float64(0.0)
     mx = wp.float64(0.0)
     c0 = case_cell_start[case]
-    for kc in range(case_cell_count[case]):
+    n_cells = case_cell_count[case]
+    for kc in range(lane, n_cells, nb):
         c = c0 + kc
         ue = ue + cell_load[c, 4]
         fz = fz + cell_load[c, 0]
         mx = mx + cell_load[c, 1]
-        s = cell_particle_start[c]
-        for kp in range(cell_particle_count[c]):
-            i = s + kp
-            mi = particle_mass[i]
-            v = particle_qd[i]
-            w = particle_w[i]
-            ke = ke + wp.float64(0.5) * mi * wp.dot(v, v) + wp.float64(0.5) * wp.dot(w, w) / particle_inv_inertia[i]
-            pe = pe - mi * wp.dot(gravity, particle_q[i])
-    rec_case[row, case, 8] = ke
-    rec_case[row, case, 9] = pe
-    rec_case[row, case, 10] = ue
-    rec_case[row, case, 11] = fz
-    rec_case[row, case, 12] = mx
+    p0 = wp.int32(0)
+    p1 = wp.int32(0)
+    if n_cells > 0:
+        p0 = cell_particle_start[c0]
+        p1 = cell_particle_start[c0 + n_cells - 1] + cell_particle_count[c0 + n_cells - 1]
+    ke = wp.float64(0.0)
+    pe = wp.float64(0.0)
+    for i in range(p0 + lane, p1, nb):
+        mi = particle_mass[i]
+        v = particle_qd[i]
+        w = particle_w[i]
+        ke = ke + wp.float64(0.5) * mi * wp.dot(v, v) + wp.float64(0.5) * wp.dot(w, w) / particle_inv_inertia[i]
+        pe = pe - mi * wp.dot(gravity, particle_q[i])
+    s_ke = wp.tile_sum(wp.tile(ke))
+    s_pe = wp.tile_sum(wp.tile(pe))
+    s_ue = wp.tile_sum(wp.tile(ue))
+    s_fz = wp.tile_sum(wp.tile(fz))
+    s_mx = wp.tile_sum(wp.tile(mx))
+    if lane == 0:
+        rec_case[row, case, 8] = s_ke[0]
+        rec_case[row, case, 9] = s_pe[0]
+        rec_case[row, case, 10] = s_ue[0]
+        rec_case[row, case, 11] = s_fz[0]
+        rec_case[row, case, 12] = s_mx[0]
