@@ -21,11 +21,11 @@ def test_foh_propagator_is_exact_for_a_mode():
     assert P[4] + P[6] == pytest.approx((1 - q_free) / om**2, rel=1e-9)
 
 
-def _run(solver_kind, n_sub=1, steps=3000):
+def _run(solver_kind, n_sub=1, steps=3000, device="cpu"):
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.82, 0.84]},
                                 "particles": {"per_cell": 6},
                                 "run": {"duration": 0.01, "settle_time": 0.002}})
-    model, _, _ = build(cfg, "cpu")
+    model, _, _ = build(cfg, device)
     st = model.state()
     ref = SolverRK4(model)
     settle(model, st, ref, 0.002)
@@ -35,12 +35,12 @@ def _run(solver_kind, n_sub=1, steps=3000):
     return st.modal_q.numpy().copy(), st.energy.numpy()[0].copy()
 
 
-def test_subcycle_converges_to_the_per_stage_reference():
-    q_ref, e_ref = _run("stage")
+def test_subcycle_converges_to_the_per_stage_reference(device):
+    q_ref, e_ref = _run("stage", device=device)
     scale = np.max(np.abs(q_ref))
     errors = []
     for n in (1, 5, 10):
-        q, e = _run("subcycle", n)
+        q, e = _run("subcycle", n, device=device)
         errors.append(np.max(np.abs(q - q_ref)) / scale)
         assert e[0] == pytest.approx(e_ref[0], rel=5e-3)  # drive work
         assert e[2] + e[3] == pytest.approx(e_ref[2] + e_ref[3], rel=0.1)  # particle dissipation
@@ -49,11 +49,11 @@ def test_subcycle_converges_to_the_per_stage_reference():
     assert errors[0] < errors[2]
 
 
-def _settled(per_cell=18):
+def _settled(per_cell=18, device="cpu"):
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
                                 "particles": {"per_cell": per_cell},
                                 "run": {"duration": 0.01, "settle_time": 0.002}})
-    model, _, _ = build(cfg, "cpu")
+    model, _, _ = build(cfg, device)
     st = model.state()
     ref = SolverRK4(model)
     settle(model, st, ref, 0.002)
@@ -69,20 +69,26 @@ def _copy(model, st):
     return out
 
 
-def test_contact_lists_miss_no_contact():
-    """The per-step contact lists with the default skin give bitwise the same run as lists holding every
-    cell mate and plane (a skin larger than the cell), i.e. the brute-force pair loop."""
-    model, st = _settled()
+def test_contact_lists_miss_no_contact(device):
+    """The per-step contact lists with the default skin give the same run as lists holding every cell
+    mate and plane (a skin larger than the cell), i.e. the brute-force pair loop: bitwise on the CPU
+    (one lane sums in list order, and the extra entries add exact zeros); on CUDA the longer lists
+    spread over the lanes differently, so the sums differ in their last bits."""
+    model, st = _settled(device=device)
     a, b = _copy(model, st), _copy(model, st)
     SolverSubcycle(model, n_sub=5).step(a, 500)
     SolverSubcycle(model, n_sub=5, skin=1.0).step(b, 500)
     for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"):
-        assert np.array_equal(getattr(a, name).numpy(), getattr(b, name).numpy()), name
+        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
+        if device == "cpu":
+            assert np.array_equal(x, y), name
+        else:
+            assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(y)), name
 
 
-def test_contact_list_speed_guard_raises():
+def test_contact_list_speed_guard_raises(device):
     """A particle faster than skin / (4 dt) could outrun its contact list: check() must say so."""
-    model, st = _settled(6)
+    model, st = _settled(6, device)
     solver = SolverSubcycle(model, n_sub=5, skin=1e-6)  # limit 0.25 m/s
     qd = st.particle_qd.numpy()
     qd[0] = (0.0, 0.0, 1.0)
@@ -91,6 +97,7 @@ def test_contact_list_speed_guard_raises():
     solver.step(st, 5)
     with pytest.raises(RuntimeError, match="contact may have been missed"):
         solver.check()
+    model, st = _settled(6, device)
     quiet = SolverSubcycle(model, n_sub=5)
-    quiet.step(_settled(6)[1], 5)
+    quiet.step(st, 5)
     quiet.check()

@@ -395,23 +395,24 @@ def _write_static(writer, model, modal, c, sensors_y):
 
 
 def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
-    from .solver import RecordBuffer, particle_state_numpy
+    from .solver import RecordBuffer, particle_state_numpy, record_block
 
     run_c = c["run"]
     writer.f["record"].attrs["sample_rate"] = run_c["record_rate"]
     every = int(round(1.0 / (run_c["record_rate"] * model.dt)))
     n_samples = int(round(run_c["duration"] / model.dt)) // every
-    chunk = min(4096, n_samples + 1)
+    chunk = max(1, min(1024, n_samples))
     buf = RecordBuffer(model, chunk)
     snaps = sorted(float(t) for t in c["output"]["snapshots"])
     snap_rows = {int(round(t / (every * model.dt))): t for t in snaps}
-    row, done = 0, 0
     buf.sample(solver, state, 0)
-    row = 1
-    for k in range(1, n_samples + 1):
-        solver.step(state, every)
-        buf.sample(solver, state, row)
-        row += 1
+    _flush(writer, model, buf, 1, 0, every, psi_s)
+    done, k = 1, 0
+    while k < n_samples:
+        # blocks of up to `chunk` samples (one CUDA graph each), ending at the snapshot times
+        n = min(chunk, n_samples - k, min((r for r in snap_rows if r > k), default=n_samples) - k)
+        record_block(solver, state, buf, n, every)
+        k += n
         if k in snap_rows:
             q, qd, w = particle_state_numpy(state, model.n_particles)
             g = writer.f.create_group(f"snapshots/{sorted(snap_rows).index(k)}")
@@ -420,11 +421,9 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
             for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"), ("angular_velocities", w, "rad/s")):
                 ds = g.create_dataset(name, data=arr)
                 ds.attrs["units"] = u
-        if row == chunk or k == n_samples:
-            _flush(writer, model, buf, row, done, every, psi_s)
-            done += row
-            row = 0
-            bar.update(settle_offset + k * every * model.dt, phase="record")
+        _flush(writer, model, buf, n, done, every, psi_s)
+        done += n
+        bar.update(settle_offset + k * every * model.dt, phase="record")
 
 
 def _flush(writer, model, buf, rows, done, every, psi_s):

@@ -363,3 +363,41 @@ class SolverSubcycle:
             return
         for _ in range(n_int):
             self._interval(state)
+
+
+def record_block(solver, state: State, buf: RecordBuffer, n_rows: int, every: int):
+    """Advance ``state`` by ``n_rows * every`` steps, sampling it into rows ``0 .. n_rows - 1`` of ``buf``
+    after every ``every`` steps. On CUDA with graphs the whole block (steps and samples) is one captured
+    CUDA graph, replayed without host work; elsewhere the launches run eagerly. The kernels must have
+    been loaded (one eager step and sample) before the first capture."""
+    n_rows, every = int(n_rows), int(every)
+    sub = isinstance(solver, SolverSubcycle)
+    if sub:
+        if every % solver.n_sub:
+            raise ValueError(f"subcycled solver: {every} steps per sample is not a multiple of {solver.n_sub}")
+        if id(state) not in solver._ready:
+            solver.initialize(state)
+
+    def advance():
+        if sub:
+            for _ in range(every // solver.n_sub):
+                solver._interval(state)
+        else:
+            launches = solver._recorded_step(state)
+            for _ in range(every):
+                for cmd in launches:
+                    cmd.launch()
+
+    if not solver.use_graph:
+        for r in range(n_rows):
+            advance()
+            buf.sample(solver, state, r)
+        return
+    key = ("record", id(state), id(buf), n_rows, every)
+    if key not in solver._graphs:
+        with wp.ScopedCapture(device=solver.model.device) as capture:
+            for r in range(n_rows):
+                advance()
+                buf.sample(solver, state, r)
+        solver._graphs[key] = capture.graph
+    wp.capture_launch(solver._graphs[key])
