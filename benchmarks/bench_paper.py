@@ -21,12 +21,13 @@ import numpy as np
 
 
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
-          settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None):
+          settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
+          min_blocks: int | None = None, block_rows: int | None = None):
     import warp as wp
 
     import warpdamp
     from warpdamp.api import build, settle as settle_fn, static_equilibrium
-    from warpdamp.solver import RecordBuffer, SolverRK4, SolverSubcycle
+    from warpdamp.solver import RecordBuffer, SolverRK4, SolverSubcycle, record_block
 
     wp.config.quiet = True
     wp.init()
@@ -40,21 +41,30 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     settle_fn(model, state, solver, settle)
     static_equilibrium(model, state, solver)
     if coupling == "subcycle":
-        solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph)
+        solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks)
     every = int(round(1.0 / (record_rate * model.dt)))
-    buf = RecordBuffer(model, 8)
-    # warm-up: compile, capture
+    # samples per block, as warpdamp.run records (one CUDA graph per block)
+    rows = block_rows or (1000 if coupling == "subcycle" else 50)
+    n_blocks = max(1, int(round(sim_time / (rows * every * model.dt))))
+    if n_blocks == 1 and rows * every * model.dt > 1.5 * sim_time:
+        rows = max(1, int(round(sim_time / (every * model.dt))))
+    buf = RecordBuffer(model, rows)
+    # warm-up: compile (eager step and sample), then capture and run one block
     solver.step(state, every)
     buf.sample(solver, state, 0)
+    t_c = time.perf_counter()
+    record_block(solver, state, buf, rows, every)
     wp.synchronize_device(device)
-    n_int = max(1, int(round(sim_time / (every * model.dt))))
+    capture_s = time.perf_counter() - t_c
     t0 = time.perf_counter()
-    for k in range(n_int):
-        solver.step(state, every)
-        buf.sample(solver, state, k % 8)
+    for k in range(n_blocks):
+        record_block(solver, state, buf, rows, every)
+        buf.numpy(rows)  # the host copy of each block, as a run does
     wp.synchronize_device(device)
     wall = time.perf_counter() - t0
-    steps = n_int * every
+    if hasattr(solver, "check"):
+        solver.check()
+    steps = n_blocks * rows * every
     sim = steps * model.dt
     dev = wp.get_device(device)
     out = {
@@ -63,7 +73,9 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "cases": cases, "particles": model.n_particles, "dt_s": model.dt, "steps": steps, "simulated_s": sim,
         "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda), "coupling": coupling,
         "subcycle_steps": n_sub if coupling == "subcycle" else None,
-        "lanes": getattr(solver, "lanes", None),
+        "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
+        "min_blocks": getattr(solver, "min_blocks", None), "samples_per_graph": rows,
+        "first_block_s": capture_s,
         "us_per_step": wall / steps * 1e6,
         "particle_steps_per_s": model.n_particles * steps / wall,
         "wall_s_per_simulated_s": wall / sim,
@@ -83,14 +95,17 @@ def main(argv=None):
     p.add_argument("--no-cuda-graph", action="store_true")
     p.add_argument("--coupling", default="stage", choices=("stage", "subcycle"))
     p.add_argument("--subcycle-steps", type=int, default=10)
-    p.add_argument("--lanes", type=int, help="threads per cell of the subcycled kernel on CUDA")
+    p.add_argument("--lanes", type=int, help="threads per particle of the subcycled kernel on CUDA")
+    p.add_argument("--min-blocks", type=int, help="resident blocks per SM the subcycled kernel is compiled for")
+    p.add_argument("--block-rows", type=int, help="recorder samples per CUDA graph")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     a = p.parse_args(argv)
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
-              n_sub=a.subcycle_steps, lanes=a.lanes)
+              n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows)
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
-          f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes)" if r["subcycle_steps"] else ""))
+          f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
+             f"min blocks {r['min_blocks']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
     print(f"  {r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [bench|check|tests|all]...
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [bench|batch|stage|check|tests|converge|all]...
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -17,16 +17,23 @@ fi
 export PYTHONPATH=/tmp/w:/tmp/wd
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
+git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
-bench() { timeout 150 python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
+bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
 for what in "${@:-all}"; do
   case $what in
   bench|all)
-    [ -n "${STAGE-1}" ] && bench --balls 28 --sim-time 0.002
-    for lanes in 16 8; do bench --balls 28 --sim-time 0.05 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
-    for lanes in 16 4; do bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
-    ;;
+    for lanes in 8 16 4; do bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done ;;
+  esac
+  case $what in
+  batch|all)
+    bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4
+    bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 8 ;;
+  esac
+  case $what in
+  stage|all)
+    bench --balls 28 --sim-time 0.002 ;;
   esac
   case $what in
   check|all)
@@ -34,8 +41,17 @@ for what in "${@:-all}"; do
   esac
   case $what in
   tests|all)
-    python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_beam_solver.py" "$repo/tests/test_ledger.py" "$repo"/tests/test_contact*.py \
+    timeout 400 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" "$repo/tests/test_beam_solver.py" "$repo/tests/test_ledger.py" "$repo"/tests/test_contact*.py \
       "$repo/tests/test_kernels_bruteforce.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;
+  esac
+  case $what in
+  quicktests)
+    timeout 200 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;
+  esac
+  case $what in
+  converge)
+    timeout ${T:-400} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --out "$OUT/convergence" 2>&1 | grep -v '^Module' | tail -30 | tee "$OUT/convergence.txt" ;;
   esac
 done

@@ -254,8 +254,8 @@ class SolverSubcycle:
         self.block_dim = 1 if not cuda else -(-max(max_count, 1) * lanes // 32) * 32
         self.max_threads = next(b for b in (32, 64, 128, 256, 512) if b >= self.block_dim)
         if min_blocks is None:
-            sms = model.device.sm_count if cuda else 1
-            min_blocks = 1 if model.n_cells <= sms else max(1, 512 // self.max_threads)
+            sms = model.device.sm_count if cuda else 0
+            min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
