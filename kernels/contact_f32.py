@@ -1,0 +1,267 @@
+"""Float32 contact arithmetic: the physics of :mod:`warpdamp.kernels.contact` with the contact laws
+evaluated in float32, for the precision measurement (``benchmarks/precision.py``,
+``tests/test_precision.py``). Not used by the solver unless a caller launches it.
+
+Precision split (what stays float64 and why):
+
+* float64 in, float64 out: positions, velocities, spins and the cell kinematics arrive as float64, and
+  forces, torques, reactions and powers leave as float64 and are summed per particle in float64.
+* float64 for the relative quantities that cancel: the pair separation ``pj - pi`` and its length, the
+  overlap ``delta = r_i + r_j - |pj - pi|`` (~1e-8 m under gravity against 2.5e-3 m: float32's ulp at
+  2.5e-3 m is 2.3e-10 m, 2 % of such an overlap), the wall gap ``offset - n . x'`` and its overlap, the
+  contact point relative to the cell centre and the wall's velocity there, and the relative velocities
+  ``vi - vj``, ``vi - v_wall`` (a ball resting on a floor moving at ~0.1 m/s slips at ~1e-5 m/s).
+* float32 for the contact law itself: stiffness, damping coefficient, Tsuji normal force, friction,
+  torques, the reactions on the cell, the dissipated powers and the elastic energy.
+
+The normal-damping power is formed as the damping force times the rate (``eta delta^(1/4) delta_dot``,
+or ``-k delta^(3/2)`` where the force is clipped), which equals ``(F_n - k delta^(3/2)) delta_dot`` of
+the float64 kernel without its cancellation (in float32 that difference would lose the small damping
+force of a resting contact).
+"""
+
+import warp as wp
+
+wp.set_module_options({"enable_backward": False})
+
+_ZERO = wp.constant(wp.float32(0.0))
+_HALF = wp.constant(wp.float32(0.5))
+_ZERO64 = wp.constant(wp.float64(0.0))
+
+
+@wp.func
+def to_f32(v: wp.vec3d):
+    """``v`` rounded to float32."""
+    return wp.vec3f(wp.float32(v[0]), wp.float32(v[1]), wp.float32(v[2]))
+
+
+@wp.func
+def to_f64(v: wp.vec3f):
+    """``v`` widened to float64 (exact)."""
+    return wp.vec3d(wp.float64(v[0]), wp.float64(v[1]), wp.float64(v[2]))
+
+
+@wp.func
+def tsuji_normal_force(delta: wp.float32, delta_dot: wp.float32, kn: wp.float32, eta: wp.float32):
+    """Float32 :func:`warpdamp.kernels.contact.tsuji_normal_force` (paper Eq. 16, Tsuji 1992's
+    sqrt(m* k_n)): F = max(0, k_n delta^(3/2) + eta delta^(1/4) delta_dot) [N]."""
+    sq = wp.sqrt(delta)
+    f = kn * delta * sq + eta * wp.sqrt(sq) * delta_dot
+    return wp.max(f, _ZERO)
+
+
+@wp.func
+def damping_force(delta: wp.float32, delta_dot: wp.float32, kn: wp.float32, eta: wp.float32):
+    """The normal force minus its elastic part, F_n - k_n delta^(3/2) [N], without cancellation:
+    ``eta delta^(1/4) delta_dot`` while F_n > 0, ``-k_n delta^(3/2)`` where F_n is clipped at zero."""
+    sq = wp.sqrt(delta)
+    fe = kn * delta * sq
+    fd = eta * wp.sqrt(sq) * delta_dot
+    if fe + fd > _ZERO:
+        return fd
+    return -fe
+
+
+@wp.func
+def coulomb_friction(v_t: wp.vec3f, fn: wp.float32, mu: wp.float32, m_eff: wp.float32, rate: wp.float32):
+    """Float32 :func:`warpdamp.kernels.contact.coulomb_friction` (paper Eqs. 21-23): tangential force [N]
+    ``-min(mu F_n, m_eff rate |v_t|) v_t/|v_t|``."""
+    speed = wp.length(v_t)
+    if speed <= wp.float32(1.0e-30):
+        return wp.vec3f(_ZERO, _ZERO, _ZERO)
+    ft = wp.min(mu * fn, m_eff * rate * speed)
+    return v_t * (-ft / speed)
+
+
+@wp.func
+def elastic_energy(delta: wp.float32, kn: wp.float32):
+    """Hertz elastic energy stored in a contact [J]: U = 2/5 k_n delta^(5/2) (float32)."""
+    return wp.float32(0.4) * kn * delta * delta * wp.sqrt(delta)
+
+
+@wp.func
+def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
+    """Rotate ``v`` about the x axis by the angle with cosine ``c`` and sine ``s`` (float64)."""
+    return wp.vec3d(v[0], c * v[1] - s * v[2], s * v[1] + c * v[2])
+
+
+@wp.func
+def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                 pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
+                 kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+    """:func:`warpdamp.kernels.contact.pair_contact` with the contact law in float32 (separation,
+    overlap and ``vi - vj`` in float64): force [N] and torque [N m] on i, i's half of the pair's
+    dissipated powers [W] (normal, friction) and elastic energy [J], as float64."""
+    z = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
+    d = pj - pi
+    dist2 = wp.dot(d, d)
+    reach = ri + rj
+    if dist2 >= reach * reach or dist2 <= _ZERO64:
+        return z, z, _ZERO64, _ZERO64, _ZERO64
+    dist = wp.sqrt(dist2)
+    delta = wp.float32(reach - dist)
+    n = to_f32(d / dist)
+    r_i = wp.float32(ri)
+    r_j = wp.float32(rj)
+    m_i = wp.float32(mi)
+    m_j = wp.float32(mj)
+    m_star = m_i * m_j / (m_i + m_j)
+    kn = wp.float32(kn_factor) * wp.sqrt(r_i * r_j / (r_i + r_j))
+    eta = wp.float32(alpha) * wp.sqrt(m_star * kn)
+    ai = r_i - _HALF * delta
+    aj = r_j - _HALF * delta
+    v_rel = to_f32(vi - vj) + wp.cross(ai * to_f32(wi) + aj * to_f32(wj), n)
+    delta_dot = wp.dot(v_rel, n)
+    fn = tsuji_normal_force(delta, delta_dot, kn, eta)
+    v_t = v_rel - delta_dot * n
+    ft = coulomb_friction(v_t, fn, wp.float32(mu), m_star, wp.float32(rate))
+    fc = ft - fn * n
+    pn = _HALF * damping_force(delta, delta_dot, kn, eta) * delta_dot
+    pf = -_HALF * wp.dot(ft, v_t)
+    return (to_f64(fc), to_f64(wp.cross(ai * n, fc)), wp.float64(pn), wp.float64(pf),
+            wp.float64(_HALF * elastic_energy(delta, kn)))
+
+
+@wp.func
+def wall_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                 normal: wp.vec3d, offset: wp.float64, w: wp.float64, th: wp.float64, wd: wp.float64,
+                 thd: wp.float64, kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+    """:func:`warpdamp.kernels.contact.wall_contact` with the contact law in float32 (gap, overlap,
+    contact point, wall velocity and ``vi - v_wall`` in float64). Returns, as float64, the force [N] and
+    torque [N m] on the particle, the vertical force [N] and moment about x [N m] on the cell, the
+    dissipated powers [W] and the elastic energy [J]."""
+    z = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
+    cs = wp.cos(th)
+    sn = wp.sin(th)
+    rel = pi - wp.vec3d(_ZERO64, _ZERO64, w)
+    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
+    delta64 = ri - gap
+    if delta64 <= _ZERO64:
+        return z, z, _ZERO64, _ZERO64, _ZERO64, _ZERO64, _ZERO64
+    n64 = rotate_x(normal, cs, sn)
+    arm64 = rel + gap * n64  # contact point relative to the cell centre
+    v_wall = wp.vec3d(_ZERO64, -thd * arm64[2], wd + thd * arm64[1])
+    delta = wp.float32(delta64)
+    n = to_f32(n64)
+    arm = to_f32(arm64)
+    m_i = wp.float32(mi)
+    kw = wp.float32(kn_factor) * wp.sqrt(wp.float32(ri))
+    eta = wp.float32(alpha) * wp.sqrt(m_i * kw)
+    g = wp.float32(gap)
+    v_rel = to_f32(vi - v_wall) + wp.cross(g * to_f32(wi), n)
+    delta_dot = wp.dot(v_rel, n)
+    fn = tsuji_normal_force(delta, delta_dot, kw, eta)
+    v_t = v_rel - delta_dot * n
+    ft = coulomb_friction(v_t, fn, wp.float32(mu), m_i, wp.float32(rate))
+    fc = ft - fn * n
+    # reaction on the cell: -fc at the contact point
+    fz = -fc[2]
+    mx = -(arm[1] * fc[2] - arm[2] * fc[1])
+    pn = damping_force(delta, delta_dot, kw, eta) * delta_dot
+    return (to_f64(fc), to_f64(wp.cross(g * n, fc)), wp.float64(fz), wp.float64(mx), wp.float64(pn),
+            wp.float64(-wp.dot(ft, v_t)), wp.float64(elastic_energy(delta, kw)))
+
+
+@wp.kernel
+def eval_particle_forces_f32(
+    # Model:
+    particle_cell: wp.array[wp.int32],
+    particle_radius: wp.array[wp.float64],
+    particle_mass: wp.array[wp.float64],
+    cell_case: wp.array[wp.int32],
+    cell_particle_start: wp.array[wp.int32],
+    cell_particle_count: wp.array[wp.int32],
+    plane_normal: wp.array[wp.vec3d],
+    plane_offset: wp.array[wp.float64],
+    case_contact: wp.array2d[wp.float64],
+    friction_rate: wp.float64,
+    # State in:
+    cell_kin_in: wp.array2d[wp.float64],
+    particle_q_in: wp.array[wp.vec3d],
+    particle_qd_in: wp.array[wp.vec3d],
+    particle_w_in: wp.array[wp.vec3d],
+    # State out:
+    particle_f_out: wp.array[wp.vec3d],
+    particle_t_out: wp.array[wp.vec3d],
+    particle_reaction_out: wp.array2d[wp.float64],
+):
+    """:func:`warpdamp.kernels.contact.eval_particle_forces` (same arguments, same outputs, the same
+    order of summation, sums in float64) with each contact evaluated by the float32 functions above."""
+    i = wp.tid()
+    c = particle_cell[i]
+    case = cell_case[c]
+    ri = particle_radius[i]
+    mi = particle_mass[i]
+    pi = particle_q_in[i]
+    vi = particle_qd_in[i]
+    wi = particle_w_in[i]
+    f = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
+    tq = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
+    p_normal = _ZERO64
+    p_friction = _ZERO64
+    u_elastic = _ZERO64
+    start = cell_particle_start[c]
+    for k in range(cell_particle_count[c]):
+        j = start + k
+        if j != i:
+            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
+                                             particle_w_in[j], particle_radius[j], particle_mass[j],
+                                             case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
+                                             friction_rate)
+            f = f + fc
+            tq = tq + tc
+            p_normal = p_normal + pn
+            p_friction = p_friction + pf
+            u_elastic = u_elastic + u
+    fz_wall = _ZERO64
+    mx_wall = _ZERO64
+    for k in range(plane_offset.shape[0]):
+        fc, tc, fz, mx, pn, pf, u = wall_contact(pi, vi, wi, ri, mi, plane_normal[k], plane_offset[k],
+                                                 cell_kin_in[c, 0], cell_kin_in[c, 1], cell_kin_in[c, 2],
+                                                 cell_kin_in[c, 3], case_contact[case, 1], case_contact[case, 3],
+                                                 case_contact[case, 5], friction_rate)
+        f = f + fc
+        tq = tq + tc
+        fz_wall = fz_wall + fz
+        mx_wall = mx_wall + mx
+        p_normal = p_normal + pn
+        p_friction = p_friction + pf
+        u_elastic = u_elastic + u
+    particle_f_out[i] = f
+    particle_t_out[i] = tq
+    particle_reaction_out[i, 0] = fz_wall
+    particle_reaction_out[i, 1] = mx_wall
+    particle_reaction_out[i, 2] = p_normal
+    particle_reaction_out[i, 3] = p_friction
+    particle_reaction_out[i, 4] = u_elastic
+
+
+def launch_particle_forces_f32(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd=False):
+    """Host launcher of :func:`eval_particle_forces_f32`, a drop-in for
+    :func:`warpdamp.kernels.contact.launch_particle_forces` (no-op without particles; with
+    ``record_cmd`` returns the recorded launch instead of running it)."""
+    if model.n_particles == 0:
+        return None
+    return wp.launch(
+        eval_particle_forces_f32,
+        dim=model.n_particles,
+        inputs=[
+            model.particle_cell,
+            model.particle_radius,
+            model.particle_mass,
+            model.cell_case,
+            model.cell_particle_start,
+            model.cell_particle_count,
+            model.plane_normal,
+            model.plane_offset,
+            model.case_contact,
+            wp.float64(model.friction_rate),
+            kin,
+            q,
+            qd,
+            w,
+        ],
+        outputs=[f_out, t_out, reaction_out],
+        device=model.device,
+        record_cmd=record_cmd,
+    )
