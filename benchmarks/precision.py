@@ -173,17 +173,22 @@ def variant(name: str):
         with patched(warpdamp.solver, "launch_particle_forces", launch_particle_forces_f32):
             yield
     elif name == "f32_state":
-        step = warpdamp.solver.SolverRK4.step
+        # the rounding joins the step's recorded launches, which SolverRK4.step and record_block replay
+        recorded = warpdamp.solver.SolverRK4._recorded_step
 
-        def step_rounded(self, state, n_steps=1):
+        def recorded_rounded(self, state):
+            cached = getattr(state, "_recorded_step", None)
+            if cached is not None and cached[0] is self:
+                return cached[1]
             m = self.model
-            for _ in range(int(n_steps)):
-                step(self, state, 1)
+            launches = list(recorded(self, state)) + [
                 wp.launch(round_particle_state_f32, dim=m.n_particles,
                           inputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q,
-                                  state.stage_qd, state.stage_w], device=m.device)
+                                  state.stage_qd, state.stage_w], device=m.device, record_cmd=True)]
+            state._recorded_step = (self, launches)
+            return launches
 
-        with patched(warpdamp.solver.SolverRK4, "step", step_rounded):
+        with patched(warpdamp.solver.SolverRK4, "_recorded_step", recorded_rounded):
             yield
     elif name == "f64_reordered":
         with patched(warpdamp.solver, "launch_particle_forces", launcher(eval_particle_forces_reversed)):
