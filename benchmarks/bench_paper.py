@@ -22,7 +22,7 @@ import numpy as np
 
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
-          min_blocks: int | None = None, block_rows: int | None = None):
+          min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64"):
     import warp as wp
 
     import warpdamp
@@ -41,7 +41,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     settle_fn(model, state, solver, settle)
     static_equilibrium(model, state, solver)
     if coupling == "subcycle":
-        solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks)
+        solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks,
+                                contact_precision=contact_precision)
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
@@ -74,7 +75,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda), "coupling": coupling,
         "subcycle_steps": n_sub if coupling == "subcycle" else None,
         "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
-        "min_blocks": getattr(solver, "min_blocks", None), "samples_per_graph": rows,
+        "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"), "samples_per_graph": rows,
         "first_block_s": capture_s,
         "us_per_step": wall / steps * 1e6,
         "particle_steps_per_s": model.n_particles * steps / wall,
@@ -98,14 +99,17 @@ def main(argv=None):
     p.add_argument("--lanes", type=int, help="threads per particle of the subcycled kernel on CUDA")
     p.add_argument("--min-blocks", type=int, help="resident blocks per SM the subcycled kernel is compiled for")
     p.add_argument("--block-rows", type=int, help="recorder samples per CUDA graph")
+    p.add_argument("--contact-precision", default="float64", choices=("float64", "float32"),
+                   help="contact law precision of the subcycled kernel")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     a = p.parse_args(argv)
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
-              n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows)
+              n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
+              contact_precision=a.contact_precision)
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
-             f"min blocks {r['min_blocks']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
+             f"min blocks {r['min_blocks']}, contact {r['contact_precision']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
     print(f"  {r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")

@@ -130,9 +130,17 @@ def wall_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     contact point, wall velocity and ``vi - v_wall`` in float64). Returns, as float64, the force [N] and
     torque [N m] on the particle, the vertical force [N] and moment about x [N m] on the cell, the
     dissipated powers [W] and the elastic energy [J]."""
+    return wall_contact_cs(pi, vi, wi, ri, mi, normal, offset, w, wp.cos(th), wp.sin(th), wd, thd, kn_factor, alpha,
+                           mu, rate)
+
+
+@wp.func
+def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                    normal: wp.vec3d, offset: wp.float64, w: wp.float64, cs: wp.float64, sn: wp.float64,
+                    wd: wp.float64, thd: wp.float64, kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64,
+                    rate: wp.float64):
+    """:func:`wall_contact` with the cell rotation given by its cosine ``cs`` and sine ``sn``."""
     z = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
-    cs = wp.cos(th)
-    sn = wp.sin(th)
     rel = pi - wp.vec3d(_ZERO64, _ZERO64, w)
     gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
     delta64 = ri - gap

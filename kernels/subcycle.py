@@ -23,7 +23,7 @@ summed in the order of the per-stage kernel.
 
 import warp as wp
 
-from .contact import pair_contact, wall_contact_cs
+from . import contact, contact_f32
 from .excitation import catmull_rom
 from .modal import rk4_next_c, rk4_weight
 
@@ -187,11 +187,18 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
-def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1):
+def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64"):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
-    more resident blocks; one compiled variant per pair, made on first use)."""
-    key = (int(max_threads), int(min_blocks))
+    more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
+    law of :mod:`.contact_f32`, overlaps and relative velocities still in float64); one compiled variant
+    per choice, made on first use."""
+    key = (int(max_threads), int(min_blocks), str(contact_precision))
+    if contact_precision not in ("float64", "float32"):
+        raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
+    law = contact if contact_precision == "float64" else contact_f32
+    pair_contact = law.pair_contact
+    wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
 
         def subcycle_particles(
@@ -445,7 +452,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1)
             # the next launch reuses the shared buffers
             block_sync()
 
-        _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key, module="unique",
+        _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})
     return _VARIANTS[key]
 

@@ -101,3 +101,20 @@ def test_contact_list_speed_guard_raises(device):
     quiet = SolverSubcycle(model, n_sub=5)
     quiet.step(st, 5)
     quiet.check()
+
+
+def test_float32_contact_law_in_the_subcycled_kernel(device):
+    """The float32 contact law (kernels/contact_f32.py) in the subcycled kernel: a different compiled law
+    (the runs are not bitwise equal) that agrees with float64 over a short run within 1e-5 in the modal
+    state and the dissipation ledger (tests/test_precision.py measures the law itself)."""
+    model, st = _settled(device=device)
+    a, b = _copy(model, st), _copy(model, st)
+    SolverSubcycle(model, n_sub=5).step(a, 200)
+    SolverSubcycle(model, n_sub=5, contact_precision="float32").step(b, 200)
+    qa, qb = a.modal_q.numpy(), b.modal_q.numpy()
+    assert not np.array_equal(qa, qb)
+    assert np.max(np.abs(qa - qb)) <= 1e-5 * np.max(np.abs(qa))
+    ea, eb = a.energy.numpy()[0], b.energy.numpy()[0]
+    assert eb[2] + eb[3] == pytest.approx(ea[2] + ea[3], rel=1e-5)
+    with pytest.raises(ValueError, match="float64 or float32"):
+        SolverSubcycle(model, contact_precision="half")

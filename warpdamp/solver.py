@@ -222,10 +222,12 @@ class SolverSubcycle:
         min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
             means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
             many as 128 registers per thread allow.
+        contact_precision: "float64" (default) or "float32" for the contact law (overlaps, gaps and
+            relative velocities stay float64; benchmarks/RESULTS.md gives the measured agreement)
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
-                 skin: float | None = None, min_blocks: int | None = None):
+                 skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64"):
         from .kernels.subcycle import INTERVAL_COLUMNS, LIST_CAPACITY, MAX_BLOCK, MAX_CELL_PARTICLES
 
         if np.any(model.host["case_kind"] != 0):
@@ -257,6 +259,9 @@ class SolverSubcycle:
             sms = model.device.sm_count if cuda else 0
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
+        if contact_precision not in ("float64", "float32"):
+            raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
+        self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
         self.skin = float(skin) if skin is not None else 0.1 * r_min
@@ -321,7 +326,7 @@ class SolverSubcycle:
 
         m = self.model
         if m.n_particles:
-            wp.launch(subcycle_particles_kernel(self.max_threads, self.min_blocks), dim=(m.n_cells, self.block_dim),
+            wp.launch(subcycle_particles_kernel(self.max_threads, self.min_blocks, self.contact_precision), dim=(m.n_cells, self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub, self.lanes,
