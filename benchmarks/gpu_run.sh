@@ -24,12 +24,14 @@ bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.json
 for what in "${@:-all}"; do
   case $what in
   bench|all)
-    for lanes in 8 16 4; do bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done ;;
+    for lanes in 8 16 4; do bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes $lanes; done
+    bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 8 --contact-precision float32 ;;
   esac
   case $what in
   batch|all)
     bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4
-    bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 8 ;;
+    bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 8
+    bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4 --contact-precision float32 ;;
   esac
   case $what in
   stage|all)
