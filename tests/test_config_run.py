@@ -25,6 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
     ("run", "record_rate", 33333.0, "whole number"),
     ("sensors", "positions", [0.9], "outside the beam"),
     ("drive", "type", "hammer", "one of"),
+    ("run", "contact_precision", "float32", "subcycled coupling"),
+    ("run", "contact_precision", "float16", "one of"),
 ])
 def test_bad_values_name_the_key(section, key, value, words):
     with pytest.raises(ConfigError) as info:

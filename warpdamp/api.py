@@ -310,8 +310,9 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             from .solver import SolverSubcycle
 
             solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
-                                    use_graph=run_c["cuda_graph"])
-            summary["coupling"] = f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes)"
+                                    use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"])
+            summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
+                                   f"{solver.contact_precision} contact law)")
         else:
             summary["coupling"] = "stage"
         t1 = _time.perf_counter()

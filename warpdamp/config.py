@@ -97,6 +97,7 @@ SCHEMA = {
         "coupling": ("stage", ("stage", "subcycle")),  # beam-particle coupling: every RK stage (reference)
         "subcycle_steps": (10, _POS),  # [-] coupling "subcycle": particle steps per beam update
         "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per particle, a power of 2 up to 32 (0: automatic)
+        "contact_precision": ("float64", ("float64", "float32")),  # coupling "subcycle": contact-law arithmetic
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
@@ -215,6 +216,12 @@ def _cross_checks(c: dict):
                               "between recorder samples")
         if c["rig"]["enabled"]:
             raise ConfigError("run.coupling", "\"subcycle\" needs the beam (rig runs use \"stage\")")
+        lanes = int(run["lanes"])
+        if lanes != run["lanes"] or lanes > 32 or lanes & (lanes - 1):
+            raise ConfigError("run.lanes", f"must be 0 (automatic) or a power of two up to 32, got {run['lanes']}")
+    elif run["contact_precision"] != "float64":
+        raise ConfigError("run.contact_precision", "\"float32\" is an option of the subcycled coupling "
+                          "(run.coupling = \"subcycle\"); the per-stage reference is float64")
     if 2.0 * c["output"]["acquisition_rate"] > run["record_rate"]:
         raise ConfigError("run.record_rate", "must be at least twice output.acquisition_rate, so that the "
                           "acquisition's anti-aliasing filter has room")
