@@ -262,6 +262,9 @@ class SolverSubcycle:
         if contact_precision not in ("float64", "float32"):
             raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
         self.contact_precision = contact_precision
+        from .kernels.subcycle import subcycle_particles_kernel
+
+        self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision)
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
         self.skin = float(skin) if skin is not None else 0.1 * r_min
@@ -319,21 +322,28 @@ class SolverSubcycle:
             wp.launch_tiled(cell_predictor, dim=[m.n_cells], inputs=[m.cell_case, m.cell_psi, m.cell_dpsi,
                             state.modal_q, state.modal_qd, self.modal_qdd], outputs=[self.cell_coef],
                             block_dim=32, device=m.device)
+        # load the particle kernel for its block size outside any graph capture: zero steps leave the
+        # state as it is
+        self._particles(state, 0)
         self._ready.add(id(state))
 
-    def _interval(self, state: State):
-        from .kernels.subcycle import cell_predictor, energy_interval, modal_interval, subcycle_particles_kernel
-
+    def _particles(self, state: State, n_sub: int):
         m = self.model
         if m.n_particles:
-            wp.launch(subcycle_particles_kernel(self.max_threads, self.min_blocks, self.contact_precision), dim=(m.n_cells, self.block_dim),
+            wp.launch(self._kernel, dim=(m.n_cells, self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
-                              m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, self.n_sub, self.lanes,
+                              m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
                               wp.float64(self.skin), self.cell_coef],
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
                                state.stage_w, self.cell_int, self.flag],
                       block_dim=self.block_dim, device=m.device)
+
+    def _interval(self, state: State):
+        from .kernels.subcycle import cell_predictor, energy_interval, modal_interval
+
+        m = self.model
+        self._particles(state, self.n_sub)
         wp.launch_tiled(modal_interval, dim=[m.n_cases, m.n_modes],
                         inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
                                 m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
