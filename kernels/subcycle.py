@@ -47,13 +47,16 @@ _COUNT_BASE = wp.constant(MAX_CELL_PARTICLES * LIST_CAPACITY)
 _SYNC = """
 #if defined(__CUDA_ARCH__)
 __syncthreads();
+#elif WP_TILE_BLOCK_DIM > 1
+WP_TILE_SYNC();
 #endif
 """
 
 
 @wp.func_native(_SYNC)
 def block_sync():
-    """Barrier of the thread block (a no-op on the CPU, where a block has one lane)."""
+    """Barrier of the thread block (CUDA, or CPU blocks of cooperative fibers with
+    ``wp.config.enable_cpu_blocks``; a no-op on a one-lane CPU block)."""
     ...
 
 
@@ -92,9 +95,20 @@ def _shared_i32(idx: wp.int32, val: wp.int32, write: wp.int32) -> wp.int32:
     ...
 
 
+# On CPU blocks of cooperative fibers (``wp.config.enable_cpu_blocks``, used by the tests to run the
+# CUDA algorithm on the CPU) the warp intrinsics are emulated through a block-wide exchange buffer
+# between two barriers, so there every lane of the block must take part, as it does in this kernel.
 _SHFL_XOR = """
 #if defined(__CUDA_ARCH__)
 return __shfl_xor_sync(0xffffffffu, x, mask);
+#elif WP_TILE_BLOCK_DIM > 1
+static double xch[WP_TILE_BLOCK_DIM];
+int t = wp_cpu_get_thread_idx();
+xch[t] = x;
+WP_TILE_SYNC();
+double y = xch[t ^ mask];
+WP_TILE_SYNC();
+return y;
 #else
 return x;
 #endif
@@ -103,7 +117,7 @@ return x;
 
 @wp.func_native(_SHFL_XOR)
 def _shfl_xor(x: wp.float64, mask: wp.int32) -> wp.float64:
-    """``x`` of lane ``lane ^ mask`` of the warp (CUDA; all 32 lanes must take part); ``x`` on the CPU."""
+    """``x`` of lane ``lane ^ mask`` of the warp (all 32 lanes of the warp must take part)."""
     ...
 
 
@@ -113,6 +127,16 @@ unsigned int b = __ballot_sync(0xffffffffu, pred != 0);
 unsigned int shift = (threadIdx.x & 31u) & ~((unsigned int)lanes - 1u);
 unsigned int m = lanes >= 32 ? 0xffffffffu : ((1u << lanes) - 1u);
 return (int)((b >> shift) & m);
+#elif WP_TILE_BLOCK_DIM > 1
+static int xch[WP_TILE_BLOCK_DIM];
+int t = wp_cpu_get_thread_idx();
+xch[t] = pred != 0 ? 1 : 0;
+WP_TILE_SYNC();
+int base = t & ~(lanes - 1);
+int b = 0;
+for (int k = 0; k < lanes; ++k) b |= xch[base + k] << k;
+WP_TILE_SYNC();
+return b;
 #else
 return pred != 0 ? 1 : 0;
 #endif

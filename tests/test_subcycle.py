@@ -118,3 +118,31 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
     assert eb[2] + eb[3] == pytest.approx(ea[2] + ea[3], rel=1e-5)
     with pytest.raises(ValueError, match="float64 or float32"):
         SolverSubcycle(model, contact_precision="half")
+
+
+@pytest.mark.parametrize("lanes", [4, 16])
+def test_cuda_block_algorithm_on_cpu_fibers(lanes):
+    """The CUDA path of the subcycled kernel (lane groups per particle, contact lists by ballots, warp
+    shuffle sums, shared cell state, block barriers), run on the CPU as blocks of cooperative fibers
+    (``wp.config.enable_cpu_blocks``, the intrinsics emulated by a block-wide exchange), against the
+    one-lane kernel: the same contacts summed in another order, so equal to round-off."""
+    import warp as wp
+
+    model, st = _settled()
+    a, b = _copy(model, st), _copy(model, st)
+    one = SolverSubcycle(model, n_sub=5)
+    one.step(a, 100)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = True
+    try:
+        coop = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        assert (coop.lanes, coop.block_dim) == (lanes, -(-18 * lanes // 32) * 32)
+        coop.step(b, 100)
+        coop.check()
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    assert one.block_dim == 1
+    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy"):
+        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
+        assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), name
+    assert np.array_equal(a.step.numpy(), b.step.numpy())

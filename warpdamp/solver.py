@@ -244,16 +244,18 @@ class SolverSubcycle:
                              f"{LIST_CAPACITY} contacts per particle); this model has {max_count} in a cell "
                              "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
+        # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
+        blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
         if lanes is None:
             lanes = (16 if model.n_cells <= 160 else 4) if cuda else 1
-        lanes = int(lanes) if cuda else 1
+        lanes = int(lanes) if blocks else 1
         if lanes < 1 or lanes > 32 or lanes & (lanes - 1):
             raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes}")
         # groups of `lanes` threads, one per particle, filling whole warps, at most MAX_BLOCK threads
         while lanes > 1 and -(-max(max_count, 1) * lanes // 32) * 32 > MAX_BLOCK:
             lanes //= 2
         self.lanes = lanes
-        self.block_dim = 1 if not cuda else -(-max(max_count, 1) * lanes // 32) * 32
+        self.block_dim = 1 if not blocks else -(-max(max_count, 1) * lanes // 32) * 32
         self.max_threads = next(b for b in (32, 64, 128, 256, 512) if b >= self.block_dim)
         if min_blocks is None:
             sms = model.device.sm_count if cuda else 0
