@@ -29,6 +29,7 @@ for what in "${@:-all}"; do
     T=90 bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 16
     T=90 bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 8 --contact-precision float32
     T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4
+    T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 2
     T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4 --contact-precision float32
     T=60 bench --balls 28 --sim-time 0.002
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
