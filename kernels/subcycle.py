@@ -15,8 +15,8 @@ Inside the interval nothing but the cell's own block is touched, so the interval
 latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's
 particle state lives in shared memory; each particle is served by a group of ``lanes`` threads of one
 warp that split its contact list and sum their forces by warp shuffles. Contact lists are rebuilt at
-every step with a skin (pairs and walls closer than ``skin`` at the step start), and a particle faster
-than ``skin / (4 dt)`` raises a flag, so that no contact can be missed silently. On the CPU the kernel
+every ``list_steps`` steps with a skin (pairs and walls closer than ``skin`` at the rebuild), and a particle
+faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently. On the CPU the kernel
 runs one lane per block (Warp's CPU backend has no thread blocks): the same code, the same contacts,
 summed in the order of the per-stage kernel.
 """
@@ -242,6 +242,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             n_sub: wp.int32,
             lanes: wp.int32,
             skin: wp.float64,
+            list_steps: wp.int32,
             # State in:
             cell_coef_in: wp.array2d[wp.float64],
             # State (in place):
@@ -261,7 +262,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
 
             ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
             the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``) and adds 1 to
-            ``flag_out[0]`` for every particle stage faster than ``skin / (4 dt)`` (the contact lists may then
+            ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact lists,
+            rebuilt every ``list_steps`` steps, may then
             have missed a contact). Particle state arrays are read at the start and written at the end.
             """
             c, local = wp.tid()
@@ -291,7 +293,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             zv = wp.vec3d(zero, zero, zero)
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
-            v_lim = skin / (wp.float64(4.0) * dt)
+            v_lim = skin / (wp.float64(4.0) * wp.float64(list_steps) * dt)
             # load the cell into shared memory
             for p in range(g, count, groups):
                 if sub == 0:
@@ -318,45 +320,46 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             i_pz = zero
             i_pm = zero
             for step in range(n_sub):
-                # contact lists from the state at the step start
-                tau0 = wp.float64(step) * dt
-                w0 = cw + (cwd + half * cwdd * tau0) * tau0
-                th0 = cth + (cthd + half * cthdd * tau0) * tau0
-                cs0 = wp.cos(th0)
-                sn0 = wp.sin(th0)
-                for p in range(g, p_end, groups):
-                    bp = p * _STRIDE
-                    pi = zv
-                    ri = zero
-                    if p < count:
-                        pi = _sh_vec(bp)
-                        ri = _sh(bp + 33)
-                    n_list = wp.int32(0)
-                    for it in range(n_it):
-                        k = it * lanes + sub
-                        pred = wp.int32(0)
-                        if p < count and k < n_cand and k != p:
-                            if k < count:
-                                d = _sh_vec(k * _STRIDE) - pi
-                                reach = ri + _sh(k * _STRIDE + 33) + skin
-                                if wp.dot(d, d) < reach * reach:
-                                    pred = 1
-                            else:
-                                kp = k - count
-                                nrm = plane_normal[kp]
-                                rel = pi - wp.vec3d(zero, zero, w0)
-                                # the plane's normal in inertial axes: rotate the body normal by theta
-                                n_in = wp.vec3d(nrm[0], cs0 * nrm[1] - sn0 * nrm[2], sn0 * nrm[1] + cs0 * nrm[2])
-                                gap = plane_offset[kp] - wp.dot(n_in, rel)
-                                if gap < ri + skin:
-                                    pred = 1
-                        bits = _group_ballot(pred, lanes)
-                        if pred != 0:
-                            _shared_i32(p * _CAP + n_list + _popc_below(bits, sub), k, 1)
-                        n_list = n_list + _popc_below(bits, 32)
-                    if p < count and sub == 0:
-                        _shared_i32(_COUNT_BASE + p, n_list, 1)
-                block_sync()
+                # contact lists from the state at the start of every list_steps-th step
+                if step % list_steps == 0:
+                    tau0 = wp.float64(step) * dt
+                    w0 = cw + (cwd + half * cwdd * tau0) * tau0
+                    th0 = cth + (cthd + half * cthdd * tau0) * tau0
+                    cs0 = wp.cos(th0)
+                    sn0 = wp.sin(th0)
+                    for p in range(g, p_end, groups):
+                        bp = p * _STRIDE
+                        pi = zv
+                        ri = zero
+                        if p < count:
+                            pi = _sh_vec(bp)
+                            ri = _sh(bp + 33)
+                        n_list = wp.int32(0)
+                        for it in range(n_it):
+                            k = it * lanes + sub
+                            pred = wp.int32(0)
+                            if p < count and k < n_cand and k != p:
+                                if k < count:
+                                    d = _sh_vec(k * _STRIDE) - pi
+                                    reach = ri + _sh(k * _STRIDE + 33) + skin
+                                    if wp.dot(d, d) < reach * reach:
+                                        pred = 1
+                                else:
+                                    kp = k - count
+                                    nrm = plane_normal[kp]
+                                    rel = pi - wp.vec3d(zero, zero, w0)
+                                    # the plane's normal in inertial axes: rotate the body normal by theta
+                                    n_in = wp.vec3d(nrm[0], cs0 * nrm[1] - sn0 * nrm[2], sn0 * nrm[1] + cs0 * nrm[2])
+                                    gap = plane_offset[kp] - wp.dot(n_in, rel)
+                                    if gap < ri + skin:
+                                        pred = 1
+                            bits = _group_ballot(pred, lanes)
+                            if pred != 0:
+                                _shared_i32(p * _CAP + n_list + _popc_below(bits, sub), k, 1)
+                            n_list = n_list + _popc_below(bits, 32)
+                        if p < count and sub == 0:
+                            _shared_i32(_COUNT_BASE + p, n_list, 1)
+                    block_sync()
                 for s in range(4):
                     tau = (wp.float64(step) + stage_c(s)) * dt
                     w = cw + (cwd + half * cwdd * tau) * tau

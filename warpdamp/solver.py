@@ -218,7 +218,9 @@ class SolverSubcycle:
             else 4); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
         skin: contact-list skin [m] (default: a tenth of the smallest particle radius); a particle faster
-            than ``skin / (4 dt)`` makes :meth:`check` raise
+            than ``skin / (4 list_steps dt)`` makes :meth:`check` raise
+        list_steps: steps between contact-list rebuilds (default: ``min(n_sub, 5)``; lists are also rebuilt
+            at every interval start), 6.25 m/s at the default skin for the paper's balls
         min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
             means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
             many as 128 registers per thread allow.
@@ -227,7 +229,8 @@ class SolverSubcycle:
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
-                 skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64"):
+                 skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
+                 list_steps: int | None = None):
         from .kernels.subcycle import INTERVAL_COLUMNS, LIST_CAPACITY, MAX_BLOCK, MAX_CELL_PARTICLES
 
         if np.any(model.host["case_kind"] != 0):
@@ -270,6 +273,9 @@ class SolverSubcycle:
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
         self.skin = float(skin) if skin is not None else 0.1 * r_min
+        self.list_steps = int(list_steps) if list_steps is not None else min(self.n_sub, 5)
+        if self.list_steps < 1:
+            raise ValueError("list_steps must be >= 1")
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
@@ -289,8 +295,9 @@ class SolverSubcycle:
         """Raise if a particle moved too fast for the contact lists since the solver was made."""
         n = int(self.flag.numpy()[0])
         if n:
-            raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 dt) = "
-                               f"{self.skin / (4 * self.model.dt):.3g} m/s, so a contact may have been missed; "
+            raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 list_steps dt) = "
+                               f"{self.skin / (4 * self.list_steps * self.model.dt):.3g} m/s, so a contact may "
+                               "have been missed; "
                                "use a larger skin or the per-stage coupling")
 
     def evaluate(self, state: State):
@@ -336,7 +343,7 @@ class SolverSubcycle:
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
-                              wp.float64(self.skin), self.cell_coef],
+                              wp.float64(self.skin), self.list_steps, self.cell_coef],
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
                                state.stage_w, self.cell_int, self.flag],
                       block_dim=self.block_dim, device=m.device)
