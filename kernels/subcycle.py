@@ -38,9 +38,10 @@ MAX_CELL_PARTICLES = 64
 LIST_CAPACITY = 72
 #: most threads per block (the kernel's launch bound)
 MAX_BLOCK = 512
-#: doubles of shared state per particle: stage q, qd, w (0-8), base q, qd, w (9-17), RK4 sums (18-26),
-#: stage force and torque (27-32), radius [m], mass [kg], inverse inertia [1/(kg m^2)] (33-35)
-_STRIDE = wp.constant(36)
+#: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written
+#: alternately by the RK stages), base q, qd, w (18-26), RK4 sums (27-35), radius [m], mass [kg], inverse
+#: inertia [1/(kg m^2)] (36-38)
+_STRIDE = wp.constant(39)
 _CAP = wp.constant(LIST_CAPACITY)
 _COUNT_BASE = wp.constant(MAX_CELL_PARTICLES * LIST_CAPACITY)
 
@@ -62,9 +63,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * 36}];
+__shared__ double buf[{MAX_CELL_PARTICLES * 39}];
 #else
-static double buf[{MAX_CELL_PARTICLES * 36}];
+static double buf[{MAX_CELL_PARTICLES * 39}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -302,15 +303,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _sh_set_vec(bp, particle_q[i])
                     _sh_set_vec(bp + 3, particle_qd[i])
                     _sh_set_vec(bp + 6, particle_w[i])
-                    _sh_set_vec(bp + 9, particle_q[i])
-                    _sh_set_vec(bp + 12, particle_qd[i])
-                    _sh_set_vec(bp + 15, particle_w[i])
-                    _sh_set_vec(bp + 18, zv)
-                    _sh_set_vec(bp + 21, zv)
-                    _sh_set_vec(bp + 24, zv)
-                    _shared_f64(bp + 33, particle_radius[i], 1)
-                    _shared_f64(bp + 34, particle_mass[i], 1)
-                    _shared_f64(bp + 35, particle_inv_inertia[i], 1)
+                    _sh_set_vec(bp + 18, particle_q[i])
+                    _sh_set_vec(bp + 21, particle_qd[i])
+                    _sh_set_vec(bp + 24, particle_w[i])
+                    _sh_set_vec(bp + 27, zv)
+                    _sh_set_vec(bp + 30, zv)
+                    _sh_set_vec(bp + 33, zv)
+                    _shared_f64(bp + 36, particle_radius[i], 1)
+                    _shared_f64(bp + 37, particle_mass[i], 1)
+                    _shared_f64(bp + 38, particle_inv_inertia[i], 1)
             block_sync()
             i_fz = zero
             i_mx = zero
@@ -333,7 +334,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         ri = zero
                         if p < count:
                             pi = _sh_vec(bp)
-                            ri = _sh(bp + 33)
+                            ri = _sh(bp + 36)
                         n_list = wp.int32(0)
                         for it in range(n_it):
                             k = it * lanes + sub
@@ -341,7 +342,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             if p < count and k < n_cand and k != p:
                                 if k < count:
                                     d = _sh_vec(k * _STRIDE) - pi
-                                    reach = ri + _sh(k * _STRIDE + 33) + skin
+                                    reach = ri + _sh(k * _STRIDE + 36) + skin
                                     if wp.dot(d, d) < reach * reach:
                                         pred = 1
                                 else:
@@ -368,26 +369,31 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     thd = cthd + cthdd * tau
                     cs = wp.cos(th)
                     sn = wp.sin(th)
-                    bh = rk4_weight(s) * h6
+                    b = rk4_weight(s)
+                    bh = b * h6
                     last = s == 3 and step == n_sub - 1
+                    # the stage reads one state buffer and its owners write the next stage into the other
+                    rd = (s % 2) * 9
+                    wr = 9 - rd
                     for p in range(g, p_end, groups):
                         f = zv
                         tq = zv
+                        bp = p * _STRIDE
                         if p < count:
-                            bp = p * _STRIDE
-                            pi = _sh_vec(bp)
-                            vi = _sh_vec(bp + 3)
-                            wi = _sh_vec(bp + 6)
-                            ri = _sh(bp + 33)
-                            mi = _sh(bp + 34)
+                            pi = _sh_vec(bp + rd)
+                            vi = _sh_vec(bp + rd + 3)
+                            wi = _sh_vec(bp + rd + 6)
+                            ri = _sh(bp + 36)
+                            mi = _sh(bp + 37)
                             n_list = _shared_i32(_COUNT_BASE + p, 0, 0)
                             for e in range(sub, n_list, lanes):
                                 k = _shared_i32(p * _CAP + e, 0, 0)
                                 if k < count:
                                     bk = k * _STRIDE
-                                    fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk), _sh_vec(bk + 3),
-                                                                     _sh_vec(bk + 6), _sh(bk + 33), _sh(bk + 34), kpp,
-                                                                     a_pp, mu_pp, friction_rate)
+                                    fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                     _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
+                                                                     _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
+                                                                     friction_rate)
                                     f = f + fc
                                     tq = tq + tc
                                     i_pn = i_pn + bh * pn
@@ -412,41 +418,36 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         f = _group_sum_vec(f, lanes)
                         tq = _group_sum_vec(tq, lanes)
                         if p < count and sub == 0:
-                            _sh_set_vec(p * _STRIDE + 27, f)
-                            _sh_set_vec(p * _STRIDE + 30, tq)
-                    block_sync()
-                    b = rk4_weight(s)
-                    for p in range(g, count, groups):
-                        if sub == 0:
-                            bp = p * _STRIDE
-                            dq = _sh_vec(bp + 3)
-                            dqd = _sh_vec(bp + 27) / _sh(bp + 34) + gravity
-                            dw = _sh_vec(bp + 30) * _sh(bp + 35)
-                            aq = _sh_vec(bp + 18) + b * dq
-                            aqd = _sh_vec(bp + 21) + b * dqd
-                            aw = _sh_vec(bp + 24) + b * dw
+                            # RK4 stage of the particle (every lane of the group holds the sums)
+                            dq = _sh_vec(bp + rd + 3)
+                            dqd = f / _sh(bp + 37) + gravity
+                            dw = tq * _sh(bp + 38)
+                            aq = _sh_vec(bp + 27) + b * dq
+                            aqd = _sh_vec(bp + 30) + b * dqd
+                            aw = _sh_vec(bp + 33) + b * dw
+                            v = zv
                             if s < 3:
                                 cn = rk4_next_c(s) * dt
-                                _sh_set_vec(bp, _sh_vec(bp + 9) + cn * dq)
-                                _sh_set_vec(bp + 3, _sh_vec(bp + 12) + cn * dqd)
-                                _sh_set_vec(bp + 6, _sh_vec(bp + 15) + cn * dw)
-                                _sh_set_vec(bp + 18, aq)
-                                _sh_set_vec(bp + 21, aqd)
-                                _sh_set_vec(bp + 24, aw)
+                                v = _sh_vec(bp + 21) + cn * dqd
+                                _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
+                                _sh_set_vec(bp + wr + 3, v)
+                                _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
+                                _sh_set_vec(bp + 27, aq)
+                                _sh_set_vec(bp + 30, aqd)
+                                _sh_set_vec(bp + 33, aw)
                             else:
-                                qn = _sh_vec(bp + 9) + h6 * aq
-                                qdn = _sh_vec(bp + 12) + h6 * aqd
-                                wn = _sh_vec(bp + 15) + h6 * aw
-                                _sh_set_vec(bp, qn)
-                                _sh_set_vec(bp + 3, qdn)
-                                _sh_set_vec(bp + 6, wn)
-                                _sh_set_vec(bp + 9, qn)
-                                _sh_set_vec(bp + 12, qdn)
-                                _sh_set_vec(bp + 15, wn)
-                                _sh_set_vec(bp + 18, zv)
-                                _sh_set_vec(bp + 21, zv)
-                                _sh_set_vec(bp + 24, zv)
-                            v = _sh_vec(bp + 3)
+                                qn = _sh_vec(bp + 18) + h6 * aq
+                                v = _sh_vec(bp + 21) + h6 * aqd
+                                wn = _sh_vec(bp + 24) + h6 * aw
+                                _sh_set_vec(bp + wr, qn)
+                                _sh_set_vec(bp + wr + 3, v)
+                                _sh_set_vec(bp + wr + 6, wn)
+                                _sh_set_vec(bp + 18, qn)
+                                _sh_set_vec(bp + 21, v)
+                                _sh_set_vec(bp + 24, wn)
+                                _sh_set_vec(bp + 27, zv)
+                                _sh_set_vec(bp + 30, zv)
+                                _sh_set_vec(bp + 33, zv)
                             if wp.dot(v, v) > v_lim * v_lim:
                                 wp.atomic_add(flag_out, 0, 1)
                     block_sync()
@@ -455,12 +456,12 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 if sub == 0:
                     i = start + p
                     bp = p * _STRIDE
-                    particle_q[i] = _sh_vec(bp + 9)
-                    particle_qd[i] = _sh_vec(bp + 12)
-                    particle_w[i] = _sh_vec(bp + 15)
-                    stage_q[i] = _sh_vec(bp + 9)
-                    stage_qd[i] = _sh_vec(bp + 12)
-                    stage_w[i] = _sh_vec(bp + 15)
+                    particle_q[i] = _sh_vec(bp + 18)
+                    particle_qd[i] = _sh_vec(bp + 21)
+                    particle_w[i] = _sh_vec(bp + 24)
+                    stage_q[i] = _sh_vec(bp + 18)
+                    stage_qd[i] = _sh_vec(bp + 21)
+                    stage_w[i] = _sh_vec(bp + 24)
             s_fz = wp.tile_sum(wp.tile(i_fz))
             s_mx = wp.tile_sum(wp.tile(i_mx))
             s_pn = wp.tile_sum(wp.tile(i_pn))
