@@ -102,10 +102,24 @@ def main(argv=None):
     p.add_argument("--contact-precision", default="float64", choices=("float64", "float32"),
                    help="contact law precision of the subcycled kernel")
     p.add_argument("--json", help="append the result as a JSON line to this file")
+    p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[,...] "
+                   "(e.g. 8:float64:1,4:float32:16); --cases, --lanes and --contact-precision are then ignored")
     a = p.parse_args(argv)
+    if a.variants:
+        for v in a.variants.split(","):
+            lanes, prec, cases = v.split(":")
+            _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
+                             coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
+                             block_rows=a.block_rows, contact_precision=prec))
+        return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
               contact_precision=a.contact_precision)
+    _report(a, r)
+    return 0
+
+
+def _report(a, r):
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
@@ -115,10 +129,10 @@ def main(argv=None):
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
     print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")
+    sys.stdout.flush()
     if a.json:
         with open(a.json, "a") as f:
             f.write(json.dumps(r) + "\n")
-    return 0
 
 
 if __name__ == "__main__":

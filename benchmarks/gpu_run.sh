@@ -25,13 +25,8 @@ for what in "${@:-all}"; do
   case $what in
   main)
     # one call's worth, most valuable first; each item appends its results under $OUT as it ends
-    T=90 bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 8
-    T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4
-    T=90 bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 8 --contact-precision float32
-    T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 4 --contact-precision float32
+    T=${T1:-200} bench --balls 28 --sim-time 0.03 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,2:float64:16
     T=60 bench --balls 28 --sim-time 0.002
-    T=90 bench --balls 28 --cases 16 --sim-time 0.02 --coupling subcycle --subcycle-steps 10 --lanes 2
-    T=90 bench --balls 28 --sim-time 0.04 --coupling subcycle --subcycle-steps 10 --lanes 4
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt"
     timeout 240 python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-2} --block 0.5 \
