@@ -214,8 +214,8 @@ class SolverSubcycle:
     Args:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
-        lanes: threads per particle on CUDA, a power of two up to 32 (default: 16 for up to 160 cells,
-            else 4); 1 on the CPU
+        lanes: threads per particle on CUDA, a power of two up to 32 (default: 8, as many as the longest
+            contact list of a settled bed, for up to 160 cells; else 4); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
         skin: contact-list skin [m] (default: a tenth of the smallest particle radius); a particle faster
             than ``skin / (4 list_steps dt)`` makes :meth:`check` raise
@@ -250,7 +250,7 @@ class SolverSubcycle:
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
         blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
         if lanes is None:
-            lanes = (16 if model.n_cells <= 160 else 4) if cuda else 1
+            lanes = (8 if model.n_cells <= 160 else 4) if cuda else 1
         lanes = int(lanes) if blocks else 1
         if lanes < 1 or lanes > 32 or lanes & (lanes - 1):
             raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes}")
