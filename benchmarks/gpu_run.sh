@@ -23,6 +23,11 @@ B="$repo/benchmarks/bench_paper.py"
 bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
 for what in "${@:-all}"; do
   case $what in
+  quick)
+    # the least that says where the current kernel stands: one case and a 16-case batch, float64 and float32
+    T=${T1:-150} bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16 ;;
+  esac
+  case $what in
   main)
     # one call's worth, most valuable first; each item appends its results under $OUT as it ends
     T=${T1:-200} bench --balls 28 --sim-time 0.03 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,2:float64:16
