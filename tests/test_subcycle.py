@@ -146,3 +146,24 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes):
         x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
         assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), name
     assert np.array_equal(a.step.numpy(), b.step.numpy())
+
+
+def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
+    """Settling (cells at rest) runs the subcycled particle kernel alone; it must give the per-stage
+    solver's settle: bitwise on the CPU (same RK4, same contacts in the same order), to round-off on CUDA."""
+    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
+                                "particles": {"per_cell": 18}, "run": {"duration": 0.001, "settle_time": 0.003}})
+    out = []
+    for fast in (True, False):
+        model, _, _ = build(cfg, device)
+        st = model.state()
+        if not fast:  # a rig case anywhere sends settle to the per-stage solver
+            model.host["case_kind"] = model.host["case_kind"] + 1
+        settle(model, st, SolverRK4(model), 0.003)
+        out.append(st.particle_q.numpy().copy())
+    moved = np.max(np.abs(out[0] - build(cfg, device)[0].state().particle_q.numpy()))
+    assert moved > 2e-5  # the balls did fall (g t^2 / 2 = 44 um in 3 ms)
+    if device == "cpu":
+        assert np.array_equal(out[0], out[1])
+    else:
+        assert np.max(np.abs(out[0] - out[1])) < 1e-9

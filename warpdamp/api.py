@@ -178,6 +178,16 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
 
     if model.n_particles == 0 or duration <= 0:
         return
+    # cells at rest need no beam: the subcycled particle kernel alone advances the particles (the same
+    # RK4 and contacts, summed in the same order on the CPU), many steps per launch
+    fast = None
+    if np.all(model.host["case_kind"] == 0):
+        from .solver import SolverSubcycle
+
+        try:
+            fast = SolverSubcycle(model, n_sub=1, use_graph=False)
+        except ValueError:  # too many particles in a cell for the shared-memory kernel
+            fast = None
     kind, rig, contact = (a.numpy().copy() for a in (model.case_kind, model.case_rig, model.case_contact))
     c2 = contact.copy()
     c2[:, 2] = np.maximum(c2[:, 2], tsuji_alpha(restitution))
@@ -190,13 +200,18 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     done = 0
     while done < n_steps:
         k = min(chunk, n_steps - done)
-        solver.step(state, k)
+        if fast is not None:
+            fast._particles(state, k)  # its cell motion coefficients are zero: cells at rest
+        else:
+            solver.step(state, k)
         done += k
         if progress:
             progress.update(done * model.dt, phase="settle")
     model.case_kind.assign(kind)
     model.case_rig.assign(rig)
     model.case_contact.assign(contact)
+    if fast is not None:
+        fast.check()
     # restart the clock and the ledger; particles at rest
     state.step.zero_()
     state.energy.zero_()
