@@ -14,11 +14,12 @@ The beam is advanced once per coupling interval of ``n_sub`` particle steps:
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
 latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's
 particle state lives in shared memory; each particle is served by a group of ``lanes`` threads of one
-warp that split its contact list and sum their forces by warp shuffles. Contact lists are rebuilt at
-every ``list_steps`` steps with a skin (pairs and walls closer than ``skin`` at the rebuild), and a particle
-faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently. On the CPU the kernel
-runs one lane per block (Warp's CPU backend has no thread blocks): the same code, the same contacts,
-summed in the order of the per-stage kernel.
+warp that split its contact list and sum their forces by warp shuffles. Contact lists are rebuilt every
+``list_steps`` steps with a skin (pairs and walls closer than ``skin`` at the rebuild), and a particle
+faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently. On the
+CPU the kernel runs one lane per block: the same code, the same contacts, summed in the order of the
+per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on cooperative CPU
+fibers (the tests do).
 """
 
 import warp as wp
@@ -263,9 +264,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
 
             ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
             the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``) and adds 1 to
-            ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact lists,
-            rebuilt every ``list_steps`` steps, may then
-            have missed a contact). Particle state arrays are read at the start and written at the end.
+            ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
+            lists, rebuilt every ``list_steps`` steps, may then have missed a contact). Particle state arrays
+            are read at the start and written at the end.
             """
             c, local = wp.tid()
             groups = wp.block_dim() / lanes
