@@ -6,6 +6,8 @@ positions of ~1e-2 m (cell-relative), which float32 (ulp ~1e-9 m at 1 cm) resolv
 the H100's full-rate FP64 and the latency-bound workload make float64 cost little.
 """
 
+import sys
+
 import warp as wp
 
 wp.set_module_options({"enable_backward": False})
@@ -129,98 +131,110 @@ def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
     return fc, wp.cross(gap * n, fc), fz, mx, pn, -wp.dot(ft, v_t), elastic_energy(delta, kw)
 
 
-@wp.kernel
-def eval_particle_forces(
-    # Model:
-    particle_cell: wp.array[wp.int32],
-    particle_radius: wp.array[wp.float64],
-    particle_mass: wp.array[wp.float64],
-    cell_case: wp.array[wp.int32],
-    cell_particle_start: wp.array[wp.int32],
-    cell_particle_count: wp.array[wp.int32],
-    plane_normal: wp.array[wp.vec3d],
-    plane_offset: wp.array[wp.float64],
-    case_contact: wp.array2d[wp.float64],
-    friction_rate: wp.float64,
-    # State in:
-    cell_kin_in: wp.array2d[wp.float64],
-    particle_q_in: wp.array[wp.vec3d],
-    particle_qd_in: wp.array[wp.vec3d],
-    particle_w_in: wp.array[wp.vec3d],
-    # State out:
-    particle_f_out: wp.array[wp.vec3d],
-    particle_t_out: wp.array[wp.vec3d],
-    particle_reaction_out: wp.array2d[wp.float64],
-):
-    """Contact force and torque on each particle from the other particles of its cell and from the
-    cell's planes (paper Eqs. 4-7, 12-23), one thread per particle over all cells of all cases.
+def particle_forces_kernel(law):
+    """The kernel ``eval_particle_forces`` with the contact law of the module ``law`` (its ``pair_contact``
+    and ``wall_contact``: this module's float64 law, or :mod:`.contact_f32`), one compiled kernel each."""
+    pair_contact = law.pair_contact
+    wall_contact = law.wall_contact
 
-    Particle positions are relative to the rest position of their cell centre, in inertial axes.
-    ``cell_kin_in[c] = (w, theta, w_dot, theta_dot)`` is the cell's heave [m], its rotation about x
-    [rad] (the beam slope), and their rates. ``case_contact[case] = (kn_pp_factor, kn_pw_factor,
-    alpha_pp, alpha_pw, mu_pp, mu_pw)`` with the factors ``4/3 E*`` [Pa] of Eqs. 18-19.
+    def eval_particle_forces(
+        # Model:
+        particle_cell: wp.array[wp.int32],
+        particle_radius: wp.array[wp.float64],
+        particle_mass: wp.array[wp.float64],
+        cell_case: wp.array[wp.int32],
+        cell_particle_start: wp.array[wp.int32],
+        cell_particle_count: wp.array[wp.int32],
+        plane_normal: wp.array[wp.vec3d],
+        plane_offset: wp.array[wp.float64],
+        case_contact: wp.array2d[wp.float64],
+        friction_rate: wp.float64,
+        # State in:
+        cell_kin_in: wp.array2d[wp.float64],
+        particle_q_in: wp.array[wp.vec3d],
+        particle_qd_in: wp.array[wp.vec3d],
+        particle_w_in: wp.array[wp.vec3d],
+        # State out:
+        particle_f_out: wp.array[wp.vec3d],
+        particle_t_out: wp.array[wp.vec3d],
+        particle_reaction_out: wp.array2d[wp.float64],
+    ):
+        """Contact force and torque on each particle from the other particles of its cell and from the
+        cell's planes (paper Eqs. 4-7, 12-23), one thread per particle over all cells of all cases.
 
-    ``particle_reaction_out[i] = (F_z, M_x, P_normal, P_friction, U_elastic)``: vertical force [N] and
-    moment about the cell's x axis [N m] that particle i exerts on the cell walls, the power [W]
-    dissipated by normal damping and by friction in its contacts, and the elastic energy [J] stored in
-    them (pair contacts count half for each partner so that sums over particles are totals).
-    """
-    i = wp.tid()
-    c = particle_cell[i]
-    case = cell_case[c]
-    ri = particle_radius[i]
-    mi = particle_mass[i]
-    pi = particle_q_in[i]
-    vi = particle_qd_in[i]
-    wi = particle_w_in[i]
-    f = wp.vec3d(_ZERO, _ZERO, _ZERO)
-    tq = wp.vec3d(_ZERO, _ZERO, _ZERO)
-    p_normal = _ZERO
-    p_friction = _ZERO
-    u_elastic = _ZERO
-    start = cell_particle_start[c]
-    for k in range(cell_particle_count[c]):
-        j = start + k
-        if j != i:
-            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
-                                             particle_w_in[j], particle_radius[j], particle_mass[j],
-                                             case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
-                                             friction_rate)
+        Particle positions are relative to the rest position of their cell centre, in inertial axes.
+        ``cell_kin_in[c] = (w, theta, w_dot, theta_dot)`` is the cell's heave [m], its rotation about x
+        [rad] (the beam slope), and their rates. ``case_contact[case] = (kn_pp_factor, kn_pw_factor,
+        alpha_pp, alpha_pw, mu_pp, mu_pw)`` with the factors ``4/3 E*`` [Pa] of Eqs. 18-19.
+
+        ``particle_reaction_out[i] = (F_z, M_x, P_normal, P_friction, U_elastic)``: vertical force [N] and
+        moment about the cell's x axis [N m] that particle i exerts on the cell walls, the power [W]
+        dissipated by normal damping and by friction in its contacts, and the elastic energy [J] stored in
+        them (pair contacts count half for each partner so that sums over particles are totals).
+        """
+        i = wp.tid()
+        c = particle_cell[i]
+        case = cell_case[c]
+        ri = particle_radius[i]
+        mi = particle_mass[i]
+        pi = particle_q_in[i]
+        vi = particle_qd_in[i]
+        wi = particle_w_in[i]
+        f = wp.vec3d(_ZERO, _ZERO, _ZERO)
+        tq = wp.vec3d(_ZERO, _ZERO, _ZERO)
+        p_normal = _ZERO
+        p_friction = _ZERO
+        u_elastic = _ZERO
+        start = cell_particle_start[c]
+        for k in range(cell_particle_count[c]):
+            j = start + k
+            if j != i:
+                fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
+                                                 particle_w_in[j], particle_radius[j], particle_mass[j],
+                                                 case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
+                                                 friction_rate)
+                f = f + fc
+                tq = tq + tc
+                p_normal = p_normal + pn
+                p_friction = p_friction + pf
+                u_elastic = u_elastic + u
+        fz_wall = _ZERO
+        mx_wall = _ZERO
+        for k in range(plane_offset.shape[0]):
+            fc, tc, fz, mx, pn, pf, u = wall_contact(pi, vi, wi, ri, mi, plane_normal[k], plane_offset[k],
+                                                     cell_kin_in[c, 0], cell_kin_in[c, 1], cell_kin_in[c, 2],
+                                                     cell_kin_in[c, 3], case_contact[case, 1], case_contact[case, 3],
+                                                     case_contact[case, 5], friction_rate)
             f = f + fc
             tq = tq + tc
+            fz_wall = fz_wall + fz
+            mx_wall = mx_wall + mx
             p_normal = p_normal + pn
             p_friction = p_friction + pf
             u_elastic = u_elastic + u
-    fz_wall = _ZERO
-    mx_wall = _ZERO
-    for k in range(plane_offset.shape[0]):
-        fc, tc, fz, mx, pn, pf, u = wall_contact(pi, vi, wi, ri, mi, plane_normal[k], plane_offset[k],
-                                                 cell_kin_in[c, 0], cell_kin_in[c, 1], cell_kin_in[c, 2],
-                                                 cell_kin_in[c, 3], case_contact[case, 1], case_contact[case, 3],
-                                                 case_contact[case, 5], friction_rate)
-        f = f + fc
-        tq = tq + tc
-        fz_wall = fz_wall + fz
-        mx_wall = mx_wall + mx
-        p_normal = p_normal + pn
-        p_friction = p_friction + pf
-        u_elastic = u_elastic + u
-    particle_f_out[i] = f
-    particle_t_out[i] = tq
-    particle_reaction_out[i, 0] = fz_wall
-    particle_reaction_out[i, 1] = mx_wall
-    particle_reaction_out[i, 2] = p_normal
-    particle_reaction_out[i, 3] = p_friction
-    particle_reaction_out[i, 4] = u_elastic
+        particle_f_out[i] = f
+        particle_t_out[i] = tq
+        particle_reaction_out[i, 0] = fz_wall
+        particle_reaction_out[i, 1] = mx_wall
+        particle_reaction_out[i, 2] = p_normal
+        particle_reaction_out[i, 3] = p_friction
+        particle_reaction_out[i, 4] = u_elastic
+
+    return wp.kernel(eval_particle_forces, module="unique", module_options={"enable_backward": False})
 
 
-def launch_particle_forces(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd=False):
-    """Host launcher of :func:`eval_particle_forces` (no-op without particles); with ``record_cmd``
-    returns the recorded launch instead of running it."""
+eval_particle_forces = particle_forces_kernel(sys.modules[__name__])
+
+
+def launch_particle_forces(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd=False,
+                           kernel=eval_particle_forces):
+    """Host launcher of :func:`eval_particle_forces` (or another ``kernel`` of
+    :func:`particle_forces_kernel`; no-op without particles); with ``record_cmd`` returns the recorded
+    launch instead of running it."""
     if model.n_particles == 0:
         return None
     return wp.launch(
-        eval_particle_forces,
+        kernel,
         dim=model.n_particles,
         inputs=[
             model.particle_cell,

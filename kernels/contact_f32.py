@@ -20,7 +20,11 @@ the float64 kernel without its cancellation (in float32 that difference would lo
 force of a resting contact).
 """
 
+import sys
+
 import warp as wp
+
+from . import contact
 
 wp.set_module_options({"enable_backward": False})
 
@@ -170,106 +174,13 @@ def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
             wp.float64(-wp.dot(ft, v_t)), wp.float64(elastic_energy(delta, kw)))
 
 
-@wp.kernel
-def eval_particle_forces_f32(
-    # Model:
-    particle_cell: wp.array[wp.int32],
-    particle_radius: wp.array[wp.float64],
-    particle_mass: wp.array[wp.float64],
-    cell_case: wp.array[wp.int32],
-    cell_particle_start: wp.array[wp.int32],
-    cell_particle_count: wp.array[wp.int32],
-    plane_normal: wp.array[wp.vec3d],
-    plane_offset: wp.array[wp.float64],
-    case_contact: wp.array2d[wp.float64],
-    friction_rate: wp.float64,
-    # State in:
-    cell_kin_in: wp.array2d[wp.float64],
-    particle_q_in: wp.array[wp.vec3d],
-    particle_qd_in: wp.array[wp.vec3d],
-    particle_w_in: wp.array[wp.vec3d],
-    # State out:
-    particle_f_out: wp.array[wp.vec3d],
-    particle_t_out: wp.array[wp.vec3d],
-    particle_reaction_out: wp.array2d[wp.float64],
-):
-    """:func:`warpdamp.kernels.contact.eval_particle_forces` (same arguments, same outputs, the same
-    order of summation, sums in float64) with each contact evaluated by the float32 functions above."""
-    i = wp.tid()
-    c = particle_cell[i]
-    case = cell_case[c]
-    ri = particle_radius[i]
-    mi = particle_mass[i]
-    pi = particle_q_in[i]
-    vi = particle_qd_in[i]
-    wi = particle_w_in[i]
-    f = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
-    tq = wp.vec3d(_ZERO64, _ZERO64, _ZERO64)
-    p_normal = _ZERO64
-    p_friction = _ZERO64
-    u_elastic = _ZERO64
-    start = cell_particle_start[c]
-    for k in range(cell_particle_count[c]):
-        j = start + k
-        if j != i:
-            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
-                                             particle_w_in[j], particle_radius[j], particle_mass[j],
-                                             case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
-                                             friction_rate)
-            f = f + fc
-            tq = tq + tc
-            p_normal = p_normal + pn
-            p_friction = p_friction + pf
-            u_elastic = u_elastic + u
-    fz_wall = _ZERO64
-    mx_wall = _ZERO64
-    for k in range(plane_offset.shape[0]):
-        fc, tc, fz, mx, pn, pf, u = wall_contact(pi, vi, wi, ri, mi, plane_normal[k], plane_offset[k],
-                                                 cell_kin_in[c, 0], cell_kin_in[c, 1], cell_kin_in[c, 2],
-                                                 cell_kin_in[c, 3], case_contact[case, 1], case_contact[case, 3],
-                                                 case_contact[case, 5], friction_rate)
-        f = f + fc
-        tq = tq + tc
-        fz_wall = fz_wall + fz
-        mx_wall = mx_wall + mx
-        p_normal = p_normal + pn
-        p_friction = p_friction + pf
-        u_elastic = u_elastic + u
-    particle_f_out[i] = f
-    particle_t_out[i] = tq
-    particle_reaction_out[i, 0] = fz_wall
-    particle_reaction_out[i, 1] = mx_wall
-    particle_reaction_out[i, 2] = p_normal
-    particle_reaction_out[i, 3] = p_friction
-    particle_reaction_out[i, 4] = u_elastic
+eval_particle_forces_f32 = contact.particle_forces_kernel(sys.modules[__name__])
+"""``eval_particle_forces`` of :mod:`.contact` (same arguments, same outputs, the same order of
+summation, sums in float64) with each contact evaluated by the float32 functions above."""
 
 
 def launch_particle_forces_f32(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd=False):
-    """Host launcher of :func:`eval_particle_forces_f32`, a drop-in for
-    :func:`warpdamp.kernels.contact.launch_particle_forces` (no-op without particles; with
-    ``record_cmd`` returns the recorded launch instead of running it)."""
-    if model.n_particles == 0:
-        return None
-    return wp.launch(
-        eval_particle_forces_f32,
-        dim=model.n_particles,
-        inputs=[
-            model.particle_cell,
-            model.particle_radius,
-            model.particle_mass,
-            model.cell_case,
-            model.cell_particle_start,
-            model.cell_particle_count,
-            model.plane_normal,
-            model.plane_offset,
-            model.case_contact,
-            wp.float64(model.friction_rate),
-            kin,
-            q,
-            qd,
-            w,
-        ],
-        outputs=[f_out, t_out, reaction_out],
-        device=model.device,
-        record_cmd=record_cmd,
-    )
+    """Host launcher of :data:`eval_particle_forces_f32`, a drop-in for
+    :func:`warpdamp.kernels.contact.launch_particle_forces`."""
+    return contact.launch_particle_forces(model, kin, q, qd, w, f_out, t_out, reaction_out, record_cmd,
+                                          kernel=eval_particle_forces_f32)

@@ -269,6 +269,7 @@ def test_short_run_f32_contact_agrees(tmp_path, device):
             continue
         diffs[k] = float(np.max(np.abs(f32[k] - ref64[k])) / scale)
     print("short run, float32 contact vs float64, max rel diff:", diffs)
+    assert max(diffs.values()) > 0.0  # the float32 law was in use
     assert np.max(np.abs(ref64["acc"])) > 1.0  # the drive shakes the beam (m/s^2)
     assert ref64["normal_damping"][0, -1] > 0.0 and ref64["friction"][0, -1] > 0.0  # the particles work
     assert set(diffs) >= {"acc", "drive_work", "normal_damping", "friction", "contact_elastic", "particle_kinetic"}
