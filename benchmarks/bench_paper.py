@@ -5,8 +5,9 @@ simulated second and, for a batch, cases per hour.
     python benchmarks/bench_paper.py --device cpu --balls 28 --sim-time 0.0005
 
 The model is built exactly as ``warpdamp run`` builds it (80 hexagonal cells at the tip, acrylic balls,
-random drive), settled briefly, then timed over ``--sim-time`` after one untimed warm-up interval (kernel
-compilation and graph capture excluded).
+random drive), settled briefly, then timed over ``--sim-time`` as ``warpdamp run`` records: blocks of
+recorder samples, each one CUDA graph on the GPU, with the host copy of each block. One untimed block
+first (kernel compilation and graph capture excluded).
 """
 
 from __future__ import annotations

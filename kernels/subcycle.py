@@ -42,7 +42,8 @@ MAX_BLOCK = 512
 #: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written
 #: alternately by the RK stages), base q, qd, w (18-26), RK4 sums (27-35), radius [m], mass [kg], inverse
 #: inertia [1/(kg m^2)] (36-38)
-_STRIDE = wp.constant(39)
+STRIDE = 39
+_STRIDE = wp.constant(STRIDE)
 _CAP = wp.constant(LIST_CAPACITY)
 _COUNT_BASE = wp.constant(MAX_CELL_PARTICLES * LIST_CAPACITY)
 
@@ -64,9 +65,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * 39}];
+__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE}];
 #else
-static double buf[{MAX_CELL_PARTICLES * 39}];
+static double buf[{MAX_CELL_PARTICLES * STRIDE}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];

@@ -201,7 +201,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     while done < n_steps:
         k = min(chunk, n_steps - done)
         if fast is not None:
-            fast._particles(state, k)  # its cell motion coefficients are zero: cells at rest
+            fast.advance_particles_at_rest(state, k)
         else:
             solver.step(state, k)
         done += k

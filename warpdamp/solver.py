@@ -231,7 +231,13 @@ class SolverSubcycle:
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
                  list_steps: int | None = None):
-        from .kernels.subcycle import INTERVAL_COLUMNS, LIST_CAPACITY, MAX_BLOCK, MAX_CELL_PARTICLES
+        from .kernels.subcycle import (
+            INTERVAL_COLUMNS,
+            LIST_CAPACITY,
+            MAX_BLOCK,
+            MAX_CELL_PARTICLES,
+            subcycle_particles_kernel,
+        )
 
         if np.any(model.host["case_kind"] != 0):
             raise ValueError("subcycled coupling needs beam cases (rig cases use the per-stage solver)")
@@ -267,8 +273,6 @@ class SolverSubcycle:
         if contact_precision not in ("float64", "float32"):
             raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
         self.contact_precision = contact_precision
-        from .kernels.subcycle import subcycle_particles_kernel
-
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision)
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
@@ -347,6 +351,13 @@ class SolverSubcycle:
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
                                state.stage_w, self.cell_int, self.flag],
                       block_dim=self.block_dim, device=m.device)
+
+    def advance_particles_at_rest(self, state: State, n_steps: int):
+        """``n_steps`` RK4 steps of the particles in cells held at rest (no beam update): the settle.
+        The next :meth:`step` re-initializes the cell predictor from the modal state."""
+        self.cell_coef.zero_()
+        self._ready.discard(id(state))
+        self._particles(state, n_steps)
 
     def _interval(self, state: State):
         from .kernels.subcycle import cell_predictor, energy_interval, modal_interval
