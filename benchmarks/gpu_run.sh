@@ -25,7 +25,7 @@ for what in "${@:-all}"; do
   case $what in
   quick)
     # the least that says where the current kernel stands: one case and a 16-case batch, float64 and float32
-    T=${T1:-150} bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16 ;;
+    T=${T1:-150} bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,4:float64:1,8:float64:16,2:float64:16 ;;
   esac
   case $what in
   main)
