@@ -1,14 +1,17 @@
 """Convergence of the subcycled coupling against the per-stage RK4 reference on the paper's 60 % case
-(18 balls in each of the 80 cells): the same settled fill and the same drive realization are recorded with
+(18 balls in each of the 80 cells): the same settled fills and the same drive realizations are recorded with
 ``run.coupling = "stage"`` and with ``"subcycle"`` at several ``subcycle_steps``; the H1 FRFs of the
 reference sensor give, per mode, the peak frequency, peak and half-power damping, and the table prints
 each scheme's relative differences from the reference.
 
-    python benchmarks/convergence.py --device cuda:0 --duration 4 --block 1 --steps 5,10,20 --out DIR
+    python benchmarks/convergence.py --device cuda:0 --duration 4 --block 1 --steps 5,10,20 --seeds 16 --out DIR
 
 Two records of a chaotic granular bed part once their particle trajectories part, however small the
-scheme's error, so their FRFs differ by the statistical scatter of the estimate as well; ``--seeds N``
-records the reference with N fill/drive seeds, whose spread is that scatter (the noise floor).
+scheme's error, so their FRFs differ by the statistical scatter of the estimate as well. ``--seeds N``
+records every scheme as one batch of N cases (fill and drive seeds 1..N, the same N in every scheme, one
+launch set each); per mode the table gives the mean over the seeds of each scheme's relative difference
+from the reference of the same seed, with its standard error (paired by seed), and the spread of the
+reference itself over the seeds (the scatter of one record).
 """
 
 from __future__ import annotations
@@ -22,29 +25,44 @@ import time
 import numpy as np
 
 
-def record(device, coupling, n_sub, duration, settle, balls, seed, path):
+def record(device, coupling, n_sub, duration, settle, balls, seeds, path):
     import warpdamp
 
-    cfg = warpdamp.load_config({"particles": {"per_cell": balls},
+    sweep = {"run.seed": list(range(1, seeds + 1))} if seeds > 1 else {}
+    cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
                                 "run": {"device": device, "duration": duration, "settle_time": settle,
-                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": seed}})
+                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": 1}})
     t0 = time.perf_counter()
     res = warpdamp.run(cfg, path, progress=False)
     return time.perf_counter() - t0, res.summary
 
 
 def modes(path, block, bands=None, fmax=1000.0):
+    """Per case, per mode ``(f_peak [Hz], |peak| [(m/s^2)/N], zeta_half_power)``: array (n_cases, n_modes, 3).
+    The bands come from case 0 of the first file read (then passed in, so every record is read alike)."""
     from warpdamp.post.cli import read_acquisition
     from warpdamp.post.frf import h1
     from warpdamp.post.modal_params import auto_bands, mode_table
 
     _, force, acc, fs, names = read_acquisition(path)
-    frf = h1(force[0], acc[0], fs, block_s=block, overlap=0.5)
-    H = frf.H[0]
-    if bands is None:
-        bands = auto_bands(frf.f, H, (max(2 * frf.df, 5.0), fmax))
-    rows = mode_table(frf.f, H, bands, kind=frf.kind, fit=False, warn=False)
-    return bands, [(r.f_peak, abs(r.peak), r.zeta_half_power) for r in rows]
+    out = []
+    for k in range(force.shape[0]):
+        frf = h1(force[k], acc[k], fs, block_s=block, overlap=0.5)
+        H = frf.H[0]
+        if bands is None:
+            bands = auto_bands(frf.f, H, (max(2 * frf.df, 5.0), fmax))
+        rows = mode_table(frf.f, H, bands, kind=frf.kind, fit=False, warn=False)
+        out.append([(r.f_peak, abs(r.peak), r.zeta_half_power) for r in rows])
+    return bands, np.asarray(out, dtype=float)
+
+
+def paired(rows, ref):
+    """Relative differences from the reference of the same seed: mean over seeds and its standard error,
+    arrays (n_modes, 3) each."""
+    rel = rows / ref - 1.0
+    n = rel.shape[0]
+    se = rel.std(axis=0, ddof=1) / np.sqrt(n) if n > 1 else np.full(rel.shape[1:], np.nan)
+    return rel.mean(axis=0), se
 
 
 def main(argv=None):
@@ -55,28 +73,35 @@ def main(argv=None):
     p.add_argument("--block", type=float, default=1.0, help="Welch block [s]")
     p.add_argument("--balls", type=int, default=18)
     p.add_argument("--steps", default="5,10,20", help="subcycle steps to compare")
-    p.add_argument("--seeds", type=int, default=1, help="drive/fill seeds for the reference (spread = noise floor)")
+    p.add_argument("--seeds", type=int, default=1, help="fill/drive seeds, one batch case each, in every scheme")
+    p.add_argument("--fmax", type=float, default=1000.0, help="highest mode frequency read [Hz]")
     p.add_argument("--out", default="convergence")
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
-    runs = [("stage", 1, s) for s in range(1, a.seeds + 1)] + [("subcycle", int(n), 1) for n in a.steps.split(",") if n]
+    runs = [("stage", 1)] + [("subcycle", int(n)) for n in a.steps.split(",") if n]
     table, bands, ref = [], None, None
-    for coupling, n, seed in runs:
-        name = f"{coupling}{n if coupling == 'subcycle' else ''}_seed{seed}"
+    for coupling, n in runs:
+        name = f"{coupling}{n if coupling == 'subcycle' else ''}_seeds{a.seeds}"
         path = os.path.join(a.out, name + ".h5")
-        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, seed, path)
-        bands, rows = modes(path, a.block, bands)
+        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path)
+        bands, rows = modes(path, a.block, bands, a.fmax)
         if ref is None:
             ref = rows
-        rel = [(fp / r[0] - 1, pk / r[1] - 1, z / r[2] - 1) for (fp, pk, z), r in zip(rows, ref)]
+            spread = rows.std(axis=0, ddof=1) / rows.mean(axis=0) if a.seeds > 1 else np.full(rows.shape[1:], np.nan)
+        mean, se = paired(rows, ref)
         table.append({"run": name, "wall_s": wall, "record_wall_s": summary.get("record_wall_s"),
-                      "modes": rows, "rel_to_reference": rel})
-        print(f"{name:18s} record {summary.get('record_wall_s', float('nan')):8.1f} s wall  " +
-              "  ".join(f"m{k + 1}: f {fp:7.2f} Hz ({d[0]:+.2%}) peak {pk:6.3f} ({d[1]:+.2%}) "
-                        f"zeta {z:.4f} ({d[2]:+.2%})" for k, ((fp, pk, z), d) in enumerate(zip(rows, rel))),
-              flush=True)
+                      "modes_per_seed": rows.tolist(), "rel_mean": mean.tolist(), "rel_se": se.tolist()})
+        print(f"{name:18s} record {summary.get('record_wall_s', float('nan')):8.1f} s wall", flush=True)
+        for k in range(rows.shape[1]):
+            f, pk, z = rows[:, k].mean(axis=0)
+            d, e = mean[k], se[k]
+            print(f"  mode {k + 1}: f {f:8.2f} Hz ({d[0]:+.2%} +- {e[0]:.2%})  peak {pk:8.3f} ({d[1]:+.2%} +- {e[1]:.2%})"
+                  f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})", flush=True)
+    print("scatter of one reference record over the seeds (relative standard deviation): " +
+          "  ".join(f"m{k + 1}: f {s[0]:.2%} peak {s[1]:.2%} zeta {s[2]:.2%}" for k, s in enumerate(spread)))
     with open(os.path.join(a.out, "convergence.json"), "w") as f:
-        json.dump({"args": vars(a), "bands": [list(b) for b in bands], "runs": table}, f, indent=1)
+        json.dump({"args": vars(a), "bands": [list(b) for b in bands], "runs": table,
+                   "reference_scatter": spread.tolist()}, f, indent=1)
     return 0
 
 
