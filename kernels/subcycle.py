@@ -34,18 +34,27 @@ wp.set_module_options({"enable_backward": False, "max_unroll": 0})
 #: friction energy [J], elastic energy at the interval end [J], int F_z w_d dt [J], int M_x theta_d dt [J]
 INTERVAL_COLUMNS = 7
 #: most particles per cell that the shared-memory kernel holds
-MAX_CELL_PARTICLES = 64
-#: contact-list capacity per particle (cell mates plus planes)
-LIST_CAPACITY = 72
+MAX_CELL_PARTICLES = 48
+#: most contact items (particle-mate and particle-plane candidates within the skin) per cell
+ITEM_CAPACITY = 512
 #: most threads per block (the kernel's launch bound)
 MAX_BLOCK = 512
 #: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written
 #: alternately by the RK stages), base q, qd, w (18-26), RK4 sums (27-35), radius [m], mass [kg], inverse
 #: inertia [1/(kg m^2)] (36-38)
 STRIDE = 39
+#: doubles of shared result per contact item: force and torque on its particle
+ITEM_STRIDE = 6
 _STRIDE = wp.constant(STRIDE)
-_CAP = wp.constant(LIST_CAPACITY)
-_COUNT_BASE = wp.constant(MAX_CELL_PARTICLES * LIST_CAPACITY)
+_ITEM_STRIDE = wp.constant(ITEM_STRIDE)
+_ITEM_CAP = wp.constant(ITEM_CAPACITY)
+_ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
+#: shared ints: item codes (particle * 128 + candidate), then per particle its packed counts
+#: (pairs + 65536 walls), then its packed first items (pairs + 65536 walls), then the item total
+_NP_BASE = wp.constant(ITEM_CAPACITY)
+_OFF_BASE = wp.constant(ITEM_CAPACITY + MAX_CELL_PARTICLES)
+_TOT = wp.constant(ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+_PACK = wp.constant(65536)
 
 _SYNC = """
 #if defined(__CUDA_ARCH__)
@@ -65,9 +74,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE}];
+__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
 #else
-static double buf[{MAX_CELL_PARTICLES * STRIDE}];
+static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -83,9 +92,9 @@ def _shared_f64(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
 
 _SHARED_I32 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ int buf[{MAX_CELL_PARTICLES * LIST_CAPACITY + MAX_CELL_PARTICLES}];
+__shared__ int buf[{ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES + 1}];
 #else
-static int buf[{MAX_CELL_PARTICLES * LIST_CAPACITY + MAX_CELL_PARTICLES}];
+static int buf[{ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES + 1}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -101,29 +110,6 @@ def _shared_i32(idx: wp.int32, val: wp.int32, write: wp.int32) -> wp.int32:
 # On CPU blocks of cooperative fibers (``wp.config.enable_cpu_blocks``, used by the tests to run the
 # CUDA algorithm on the CPU) the warp intrinsics are emulated through a block-wide exchange buffer
 # between two barriers, so there every lane of the block must take part, as it does in this kernel.
-_SHFL_XOR = """
-#if defined(__CUDA_ARCH__)
-return __shfl_xor_sync(0xffffffffu, x, mask);
-#elif WP_TILE_BLOCK_DIM > 1
-static double xch[WP_TILE_BLOCK_DIM];
-int t = wp_cpu_get_thread_idx();
-xch[t] = x;
-WP_TILE_SYNC();
-double y = xch[t ^ mask];
-WP_TILE_SYNC();
-return y;
-#else
-return x;
-#endif
-"""
-
-
-@wp.func_native(_SHFL_XOR)
-def _shfl_xor(x: wp.float64, mask: wp.int32) -> wp.float64:
-    """``x`` of lane ``lane ^ mask`` of the warp (all 32 lanes of the warp must take part)."""
-    ...
-
-
 _GROUP_BALLOT = """
 #if defined(__CUDA_ARCH__)
 unsigned int b = __ballot_sync(0xffffffffu, pred != 0);
@@ -189,19 +175,35 @@ def _sh(idx: wp.int32):
 
 
 @wp.func
-def _group_sum(x: wp.float64, lanes: wp.int32):
-    """Sum of ``x`` over the thread's group of ``lanes`` lanes (butterfly: every lane gets the sum)."""
-    acc = x
-    off = lanes / 2
-    while off > 0:
-        acc = acc + _shfl_xor(acc, off)
-        off = off / 2
-    return acc
+def _is(x: wp.int32, v: wp.int32):
+    if x == v:
+        return wp.int32(1)
+    return wp.int32(0)
 
 
 @wp.func
-def _group_sum_vec(v: wp.vec3d, lanes: wp.int32):
-    return wp.vec3d(_group_sum(v[0], lanes), _group_sum(v[1], lanes), _group_sum(v[2], lanes))
+def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, pi: wp.vec3d, ri: wp.float64,
+               skin: wp.float64, w0: wp.float64, cs0: wp.float64, sn0: wp.float64, plane_normal: wp.array[wp.vec3d],
+               plane_offset: wp.array[wp.float64]):
+    """Whether candidate ``k`` of particle ``p`` of the cell (cell mates ``0 .. count - 1``, then the
+    planes) is within the skin: 1 a cell mate, 2 a plane, 0 neither (or no such candidate)."""
+    if p >= count or k >= n_cand or k == p:
+        return wp.int32(0)
+    if k < count:
+        d = _sh_vec(k * _STRIDE) - pi
+        reach = ri + _sh(k * _STRIDE + 36) + skin
+        if wp.dot(d, d) < reach * reach:
+            return wp.int32(1)
+        return wp.int32(0)
+    kp = k - count
+    nrm = plane_normal[kp]
+    rel = pi - wp.vec3d(wp.float64(0.0), wp.float64(0.0), w0)
+    # the plane's normal in inertial axes: rotate the body normal by theta
+    n_in = wp.vec3d(nrm[0], cs0 * nrm[1] - sn0 * nrm[2], sn0 * nrm[1] + cs0 * nrm[2])
+    gap = plane_offset[kp] - wp.dot(n_in, rel)
+    if gap < ri + skin:
+        return wp.int32(2)
+    return wp.int32(0)
 
 
 @wp.func
@@ -322,46 +324,76 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             i_u = zero
             i_pz = zero
             i_pm = zero
+            n_items = wp.int32(0)
             for step in range(n_sub):
-                # contact lists from the state at the start of every list_steps-th step
+                # contact items from the state at the start of every list_steps-th step: for every
+                # particle its cell mates and planes within the skin, all pair items of the cell first
+                # (particle-major, candidates ascending), then all wall items, so that warps evaluating
+                # items mostly run one contact law
                 if step % list_steps == 0:
                     tau0 = wp.float64(step) * dt
                     w0 = cw + (cwd + half * cwdd * tau0) * tau0
                     th0 = cth + (cthd + half * cthdd * tau0) * tau0
                     cs0 = wp.cos(th0)
                     sn0 = wp.sin(th0)
+                    # pass 1: each particle's numbers of pair and wall candidates (packed)
                     for p in range(g, p_end, groups):
-                        bp = p * _STRIDE
                         pi = zv
                         ri = zero
                         if p < count:
-                            pi = _sh_vec(bp)
-                            ri = _sh(bp + 36)
-                        n_list = wp.int32(0)
+                            pi = _sh_vec(p * _STRIDE)
+                            ri = _sh(p * _STRIDE + 36)
+                        n_pack = wp.int32(0)
                         for it in range(n_it):
                             k = it * lanes + sub
-                            pred = wp.int32(0)
-                            if p < count and k < n_cand and k != p:
-                                if k < count:
-                                    d = _sh_vec(k * _STRIDE) - pi
-                                    reach = ri + _sh(k * _STRIDE + 36) + skin
-                                    if wp.dot(d, d) < reach * reach:
-                                        pred = 1
-                                else:
-                                    kp = k - count
-                                    nrm = plane_normal[kp]
-                                    rel = pi - wp.vec3d(zero, zero, w0)
-                                    # the plane's normal in inertial axes: rotate the body normal by theta
-                                    n_in = wp.vec3d(nrm[0], cs0 * nrm[1] - sn0 * nrm[2], sn0 * nrm[1] + cs0 * nrm[2])
-                                    gap = plane_offset[kp] - wp.dot(n_in, rel)
-                                    if gap < ri + skin:
-                                        pred = 1
-                            bits = _group_ballot(pred, lanes)
-                            if pred != 0:
-                                _shared_i32(p * _CAP + n_list + _popc_below(bits, sub), k, 1)
-                            n_list = n_list + _popc_below(bits, 32)
+                            kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
+                                              plane_offset)
+                            bits_p = _group_ballot(_is(kind, 1), lanes)
+                            bits_w = _group_ballot(_is(kind, 2), lanes)
+                            n_pack = n_pack + _popc_below(bits_p, 32) + _PACK * _popc_below(bits_w, 32)
                         if p < count and sub == 0:
-                            _shared_i32(_COUNT_BASE + p, n_list, 1)
+                            _shared_i32(_NP_BASE + p, n_pack, 1)
+                    block_sync()
+                    # pass 2: first items of each particle, and its candidates again, into place
+                    total = wp.int32(0)
+                    for j in range(count):
+                        total = total + _shared_i32(_NP_BASE + j, 0, 0)
+                    n_pairs = total % _PACK
+                    n_items = n_pairs + total / _PACK
+                    if n_items > _ITEM_CAP:
+                        if local == 0:
+                            wp.atomic_add(flag_out, 1, 1)
+                        n_items = _ITEM_CAP
+                    for p in range(g, p_end, groups):
+                        pi = zv
+                        ri = zero
+                        before = wp.int32(0)
+                        if p < count:
+                            pi = _sh_vec(p * _STRIDE)
+                            ri = _sh(p * _STRIDE + 36)
+                            for j in range(p):
+                                before = before + _shared_i32(_NP_BASE + j, 0, 0)
+                        pair0 = before % _PACK
+                        wall0 = n_pairs + before / _PACK
+                        if p < count and sub == 0:
+                            _shared_i32(_OFF_BASE + p, pair0 + _PACK * wall0, 1)
+                        run_p = wp.int32(0)
+                        run_w = wp.int32(0)
+                        for it in range(n_it):
+                            k = it * lanes + sub
+                            kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
+                                              plane_offset)
+                            bits_p = _group_ballot(_is(kind, 1), lanes)
+                            bits_w = _group_ballot(_is(kind, 2), lanes)
+                            slot = _ITEM_CAP
+                            if kind == 1:
+                                slot = pair0 + run_p + _popc_below(bits_p, sub)
+                            elif kind == 2:
+                                slot = wall0 + run_w + _popc_below(bits_w, sub)
+                            if slot < _ITEM_CAP:
+                                _shared_i32(slot, p * 128 + k, 1)
+                            run_p = run_p + _popc_below(bits_p, 32)
+                            run_w = run_w + _popc_below(bits_w, 32)
                     block_sync()
                 for s in range(4):
                     tau = (wp.float64(step) + stage_c(s)) * dt
@@ -377,81 +409,94 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # the stage reads one state buffer and its owners write the next stage into the other
                     rd = (s % 2) * 9
                     wr = 9 - rd
-                    for p in range(g, p_end, groups):
+                    # every thread evaluates whole contact items: force and torque on the item's particle
+                    for it in range(local, n_items, wp.block_dim()):
+                        code = _shared_i32(it, 0, 0)
+                        p = code / 128
+                        k = code - p * 128
+                        bp = p * _STRIDE
+                        pi = _sh_vec(bp + rd)
+                        vi = _sh_vec(bp + rd + 3)
+                        wi = _sh_vec(bp + rd + 6)
+                        ri = _sh(bp + 36)
+                        mi = _sh(bp + 37)
+                        fc = zv
+                        tc = zv
+                        if k < count:
+                            bk = k * _STRIDE
+                            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3),
+                                                             _sh_vec(bk + rd + 6), _sh(bk + 36), _sh(bk + 37), kpp, a_pp,
+                                                             mu_pp, friction_rate)
+                            i_pn = i_pn + bh * pn
+                            i_pf = i_pf + bh * pf
+                            if last:
+                                i_u = i_u + u
+                        else:
+                            kp = k - count
+                            fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
+                                                                        plane_offset[kp], w, cs, sn, wd, thd, kpw,
+                                                                        a_pw, mu_pw, friction_rate)
+                            i_fz = i_fz + bh * fz
+                            i_mx = i_mx + bh * mx
+                            i_pz = i_pz + bh * fz * wd
+                            i_pm = i_pm + bh * mx * thd
+                            i_pn = i_pn + bh * pn
+                            i_pf = i_pf + bh * pf
+                            if last:
+                                i_u = i_u + u
+                        _sh_set_vec(_ITEM_BASE + it * _ITEM_STRIDE, fc)
+                        _sh_set_vec(_ITEM_BASE + it * _ITEM_STRIDE + 3, tc)
+                    block_sync()
+                    # every particle sums its items (its pairs, then its walls: candidates ascending) and
+                    # advances into the other state buffer
+                    for p in range(local, count, wp.block_dim()):
+                        bp = p * _STRIDE
+                        npk = _shared_i32(_NP_BASE + p, 0, 0)
+                        off = _shared_i32(_OFF_BASE + p, 0, 0)
                         f = zv
                         tq = zv
-                        bp = p * _STRIDE
-                        if p < count:
-                            pi = _sh_vec(bp + rd)
-                            vi = _sh_vec(bp + rd + 3)
-                            wi = _sh_vec(bp + rd + 6)
-                            ri = _sh(bp + 36)
-                            mi = _sh(bp + 37)
-                            n_list = _shared_i32(_COUNT_BASE + p, 0, 0)
-                            for e in range(sub, n_list, lanes):
-                                k = _shared_i32(p * _CAP + e, 0, 0)
-                                if k < count:
-                                    bk = k * _STRIDE
-                                    fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
-                                                                     _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
-                                                                     _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
-                                                                     friction_rate)
-                                    f = f + fc
-                                    tq = tq + tc
-                                    i_pn = i_pn + bh * pn
-                                    i_pf = i_pf + bh * pf
-                                    if last:
-                                        i_u = i_u + u
-                                else:
-                                    kp = k - count
-                                    fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
-                                                                                plane_offset[kp], w, cs, sn, wd, thd, kpw,
-                                                                                a_pw, mu_pw, friction_rate)
-                                    f = f + fc
-                                    tq = tq + tc
-                                    i_fz = i_fz + bh * fz
-                                    i_mx = i_mx + bh * mx
-                                    i_pz = i_pz + bh * fz * wd
-                                    i_pm = i_pm + bh * mx * thd
-                                    i_pn = i_pn + bh * pn
-                                    i_pf = i_pf + bh * pf
-                                    if last:
-                                        i_u = i_u + u
-                        f = _group_sum_vec(f, lanes)
-                        tq = _group_sum_vec(tq, lanes)
-                        if p < count and sub == 0:
-                            # RK4 stage of the particle (every lane of the group holds the sums)
-                            dq = _sh_vec(bp + rd + 3)
-                            dqd = f / _sh(bp + 37) + gravity
-                            dw = tq * _sh(bp + 38)
-                            aq = _sh_vec(bp + 27) + b * dq
-                            aqd = _sh_vec(bp + 30) + b * dqd
-                            aw = _sh_vec(bp + 33) + b * dw
-                            v = zv
-                            if s < 3:
-                                cn = rk4_next_c(s) * dt
-                                v = _sh_vec(bp + 21) + cn * dqd
-                                _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
-                                _sh_set_vec(bp + wr + 3, v)
-                                _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
-                                _sh_set_vec(bp + 27, aq)
-                                _sh_set_vec(bp + 30, aqd)
-                                _sh_set_vec(bp + 33, aw)
-                            else:
-                                qn = _sh_vec(bp + 18) + h6 * aq
-                                v = _sh_vec(bp + 21) + h6 * aqd
-                                wn = _sh_vec(bp + 24) + h6 * aw
-                                _sh_set_vec(bp + wr, qn)
-                                _sh_set_vec(bp + wr + 3, v)
-                                _sh_set_vec(bp + wr + 6, wn)
-                                _sh_set_vec(bp + 18, qn)
-                                _sh_set_vec(bp + 21, v)
-                                _sh_set_vec(bp + 24, wn)
-                                _sh_set_vec(bp + 27, zv)
-                                _sh_set_vec(bp + 30, zv)
-                                _sh_set_vec(bp + 33, zv)
-                            if wp.dot(v, v) > v_lim * v_lim:
-                                wp.atomic_add(flag_out, 0, 1)
+                        e0 = off % _PACK
+                        e1 = wp.min(e0 + npk % _PACK, _ITEM_CAP)
+                        for e in range(e0, e1):
+                            f = f + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE)
+                            tq = tq + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE + 3)
+                        e0 = off / _PACK
+                        e1 = wp.min(e0 + npk / _PACK, _ITEM_CAP)
+                        for e in range(e0, e1):
+                            f = f + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE)
+                            tq = tq + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE + 3)
+                        # RK4 stage of the particle
+                        dq = _sh_vec(bp + rd + 3)
+                        dqd = f / _sh(bp + 37) + gravity
+                        dw = tq * _sh(bp + 38)
+                        aq = _sh_vec(bp + 27) + b * dq
+                        aqd = _sh_vec(bp + 30) + b * dqd
+                        aw = _sh_vec(bp + 33) + b * dw
+                        v = zv
+                        if s < 3:
+                            cn = rk4_next_c(s) * dt
+                            v = _sh_vec(bp + 21) + cn * dqd
+                            _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
+                            _sh_set_vec(bp + wr + 3, v)
+                            _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
+                            _sh_set_vec(bp + 27, aq)
+                            _sh_set_vec(bp + 30, aqd)
+                            _sh_set_vec(bp + 33, aw)
+                        else:
+                            qn = _sh_vec(bp + 18) + h6 * aq
+                            v = _sh_vec(bp + 21) + h6 * aqd
+                            wn = _sh_vec(bp + 24) + h6 * aw
+                            _sh_set_vec(bp + wr, qn)
+                            _sh_set_vec(bp + wr + 3, v)
+                            _sh_set_vec(bp + wr + 6, wn)
+                            _sh_set_vec(bp + 18, qn)
+                            _sh_set_vec(bp + 21, v)
+                            _sh_set_vec(bp + 24, wn)
+                            _sh_set_vec(bp + 27, zv)
+                            _sh_set_vec(bp + 30, zv)
+                            _sh_set_vec(bp + 33, zv)
+                        if wp.dot(v, v) > v_lim * v_lim:
+                            wp.atomic_add(flag_out, 0, 1)
                     block_sync()
             # write the cell back
             for p in range(g, count, groups):

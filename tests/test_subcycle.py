@@ -103,6 +103,23 @@ def test_contact_list_speed_guard_raises(device):
     quiet.check()
 
 
+def test_contact_item_overflow_raises(device):
+    """Lists holding every cell mate and plane of 28 balls (28 x 35 = 980 candidates) overflow the
+    kernel's item capacity: check() must say that the record is not valid; the same run with the
+    default skin fits."""
+    from warpdamp.kernels.subcycle import ITEM_CAPACITY
+
+    model, st = _settled(28, device)
+    assert 28 * (27 + 8) > ITEM_CAPACITY
+    solver = SolverSubcycle(model, n_sub=5, skin=1.0)
+    solver.step(_copy(model, st), 5)
+    with pytest.raises(RuntimeError, match="not valid"):
+        solver.check()
+    fits = SolverSubcycle(model, n_sub=5)
+    fits.step(_copy(model, st), 5)
+    fits.check()
+
+
 def test_float32_contact_law_in_the_subcycled_kernel(device):
     """The float32 contact law (kernels/contact_f32.py) in the subcycled kernel: a different compiled law
     (the runs are not bitwise equal) that agrees with float64 over a short run within 1e-5 in the modal

@@ -233,7 +233,7 @@ class SolverSubcycle:
                  list_steps: int | None = None):
         from .kernels.subcycle import (
             INTERVAL_COLUMNS,
-            LIST_CAPACITY,
+            ITEM_CAPACITY,
             MAX_BLOCK,
             MAX_CELL_PARTICLES,
             subcycle_particles_kernel,
@@ -248,9 +248,9 @@ class SolverSubcycle:
         counts = model.host["cell_particle_count"]
         max_count = int(counts.max()) if len(counts) else 0
         n_planes = int(model.host["shape"].n_planes)
-        if max_count > MAX_CELL_PARTICLES or max_count + n_planes > LIST_CAPACITY:
+        if max_count > MAX_CELL_PARTICLES or max_count + n_planes > 128:
             raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
-                             f"{LIST_CAPACITY} contacts per particle); this model has {max_count} in a cell "
+                             f"{ITEM_CAPACITY} contact candidates); this model has {max_count} in a cell "
                              "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
@@ -286,7 +286,8 @@ class SolverSubcycle:
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
-        self.flag = wp.zeros(1, dtype=wp.int32, device=d)
+        # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity
+        self.flag = wp.zeros(2, dtype=wp.int32, device=d)
         h = model.host
         prop = foh_propagator(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt)
         self.propagator = wp.array(prop, dtype=wp.float64, device=d)
@@ -296,8 +297,15 @@ class SolverSubcycle:
         self._ready = set()
 
     def check(self):
-        """Raise if a particle moved too fast for the contact lists since the solver was made."""
-        n = int(self.flag.numpy()[0])
+        """Raise if a particle moved too fast for the contact lists, or a cell's contact candidates
+        overflowed the kernel's item capacity, since the solver was made."""
+        from .kernels.subcycle import ITEM_CAPACITY
+
+        n, over = (int(x) for x in self.flag.numpy()[:2])
+        if over:
+            raise RuntimeError(f"subcycled coupling: {over} contact-list rebuilds found more than {ITEM_CAPACITY} "
+                               "contact candidates in a cell, so contacts were dropped and the record after "
+                               "that point is not valid; use the per-stage coupling (run.coupling = \"stage\")")
         if n:
             raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 list_steps dt) = "
                                f"{self.skin / (4 * self.list_steps * self.model.dt):.3g} m/s, so a contact may "
