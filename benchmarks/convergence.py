@@ -76,6 +76,7 @@ def main(argv=None):
     p.add_argument("--seeds", type=int, default=1, help="fill/drive seeds, one batch case each, in every scheme")
     p.add_argument("--fmax", type=float, default=1000.0, help="highest mode frequency read [Hz]")
     p.add_argument("--out", default="convergence")
+    p.add_argument("--drop-h5", action="store_true", help="delete each record's HDF5 file once it is read")
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
     runs = [("stage", 1)] + [("subcycle", int(n)) for n in a.steps.split(",") if n]
@@ -85,6 +86,8 @@ def main(argv=None):
         path = os.path.join(a.out, name + ".h5")
         wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path)
         bands, rows = modes(path, a.block, bands, a.fmax)
+        if a.drop_h5:
+            os.remove(path)
         if ref is None:
             ref = rows
             spread = rows.std(axis=0, ddof=1) / rows.mean(axis=0) if a.seeds > 1 else np.full(rows.shape[1:], np.nan)
