@@ -23,7 +23,8 @@ import numpy as np
 
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
-          min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64"):
+          min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
+          pre_drive: float = 0.0):
     import warp as wp
 
     import warpdamp
@@ -58,6 +59,9 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     record_block(solver, state, buf, rows, every)
     wp.synchronize_device(device)
     capture_s = time.perf_counter() - t_c
+    # untimed drive first, so that the timed part sees a bed the drive has stirred, as a record does
+    for _ in range(int(round(pre_drive / (rows * every * model.dt)))):
+        record_block(solver, state, buf, rows, every)
     t0 = time.perf_counter()
     for k in range(n_blocks):
         record_block(solver, state, buf, rows, every)
@@ -77,7 +81,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "subcycle_steps": n_sub if coupling == "subcycle" else None,
         "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
         "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"), "samples_per_graph": rows,
-        "first_block_s": capture_s,
+        "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
         "us_per_step": wall / steps * 1e6,
         "particle_steps_per_s": model.n_particles * steps / wall,
         "wall_s_per_simulated_s": wall / sim,
@@ -94,6 +98,9 @@ def main(argv=None):
     p.add_argument("--balls", type=int, default=28, help="balls per cell (paper: 6, 18, 28)")
     p.add_argument("--cases", type=int, default=1, help="independent cases in one launch set")
     p.add_argument("--sim-time", type=float, default=0.002, help="simulated time to time [s]")
+    p.add_argument("--settle", type=float, default=0.001, help="settle before the drive starts [s] (a run: 0.05)")
+    p.add_argument("--pre-drive", type=float, default=0.0,
+                   help="untimed drive before the timed part [s], so that the timed bed is stirred as in a record")
     p.add_argument("--no-cuda-graph", action="store_true")
     p.add_argument("--coupling", default="stage", choices=("stage", "subcycle"))
     p.add_argument("--subcycle-steps", type=int, default=10)
@@ -111,11 +118,12 @@ def main(argv=None):
             lanes, prec, cases = v.split(":")
             _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
                              coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
-                             block_rows=a.block_rows, contact_precision=prec))
+                             block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
+                             pre_drive=a.pre_drive))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
-              contact_precision=a.contact_precision)
+              contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive)
     _report(a, r)
     return 0
 
@@ -125,7 +133,8 @@ def _report(a, r):
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
              f"min blocks {r['min_blocks']}, contact {r['contact_precision']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
-    print(f"  {r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
+    print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive: "
+          f"{r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")

@@ -24,8 +24,12 @@ bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.json
 for what in "${@:-all}"; do
   case $what in
   quick)
-    # the least that says where the current kernel stands: one case and a 16-case batch, float64 and float32
-    T=${T1:-150} bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,4:float64:1,8:float64:16,2:float64:16 ;;
+    # the least that says where the current kernel stands: one case and a 16-case batch, float64 and float32,
+    # timed on a settled bed stirred by 50 ms of drive as in a record; then one line as the 2026-12-14 figures
+    # (1 ms settle, no pre-drive) for comparison with them
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
+      --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,4:float64:1,8:float64:16
+    T=60 bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 ;;
   esac
   case $what in
   main)
