@@ -59,17 +59,18 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
-def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+def pair_contact_ij(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
                  kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
-    """Contact of particle i with particle j (paper Eqs. 6, 16-18, 20-23): force [N] and torque [N m] on
-    i, and i's half of the pair's dissipated powers [W] (normal, friction) and elastic energy [J]."""
+    """Contact of particle i with particle j (paper Eqs. 6, 16-18, 20-23): force [N] on i (j gets its
+    negative), torques [N m] on i and on j, and i's half of the pair's dissipated powers [W] (normal,
+    friction) and elastic energy [J]. The torque on j is bitwise the one j's own evaluation gives."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
     d = pj - pi
     dist2 = wp.dot(d, d)
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
-        return z, z, _ZERO, _ZERO, _ZERO
+        return z, z, z, _ZERO, _ZERO, _ZERO
     dist = wp.sqrt(dist2)
     delta = reach - dist
     n = d / dist
@@ -86,7 +87,17 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     fc = ft - fn * n
     pn = _HALF * (fn - kn * delta * wp.sqrt(delta)) * delta_dot
     pf = -_HALF * wp.dot(ft, v_t)
-    return fc, wp.cross(ai * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
+    return fc, wp.cross(ai * n, fc), wp.cross(aj * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
+
+
+@wp.func
+def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                 pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
+                 kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+    """:func:`pair_contact_ij` without the torque on j: force [N] and torque [N m] on i, i's half of the
+    pair's dissipated powers [W] and elastic energy [J]."""
+    fc, ti, tj, pn, pf, u = pair_contact_ij(pi, vi, wi, ri, mi, pj, vj, wj, rj, mj, kn_factor, alpha, mu, rate)
+    return fc, ti, pn, pf, u
 
 
 @wp.func

@@ -35,26 +35,32 @@ wp.set_module_options({"enable_backward": False, "max_unroll": 0})
 INTERVAL_COLUMNS = 7
 #: most particles per cell that the shared-memory kernel holds
 MAX_CELL_PARTICLES = 48
-#: most contact items (particle-mate and particle-plane candidates within the skin) per cell
-ITEM_CAPACITY = 512
+#: most contact items per cell: pairs of cell mates within the skin (each pair once) and particle-plane
+#: candidates within the skin
+ITEM_CAPACITY = 384
 #: most threads per block (the kernel's launch bound)
 MAX_BLOCK = 512
 #: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written
 #: alternately by the RK stages), base q, qd, w (18-26), RK4 sums (27-35), radius [m], mass [kg], inverse
 #: inertia [1/(kg m^2)] (36-38)
 STRIDE = 39
-#: doubles of shared result per contact item: force and torque on its particle
-ITEM_STRIDE = 6
+#: doubles of shared result per contact item: force on its first particle, torque on it, torque on the
+#: second particle of a pair
+ITEM_STRIDE = 9
 _STRIDE = wp.constant(STRIDE)
 _ITEM_STRIDE = wp.constant(ITEM_STRIDE)
 _ITEM_CAP = wp.constant(ITEM_CAPACITY)
 _ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
-#: shared ints: item codes (particle * 128 + candidate), then per particle its packed counts
-#: (pairs + 65536 walls), then its packed first items (pairs + 65536 walls), then the item total
-_NP_BASE = wp.constant(ITEM_CAPACITY)
-_OFF_BASE = wp.constant(ITEM_CAPACITY + MAX_CELL_PARTICLES)
-_TOT = wp.constant(ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
-_PACK = wp.constant(65536)
+#: shared ints: item codes (particle * 128 + candidate: pairs with the lower index first, then planes),
+#: then per particle its incoming pair items (those where it is the second particle), then per particle its
+#: packed counts (own pairs + 2048 incoming pairs + 2048^2 planes), its packed first own and incoming
+#: entries (own + 2048 incoming), its first plane item
+_IN_BASE = wp.constant(ITEM_CAPACITY)
+_NP_BASE = wp.constant(2 * ITEM_CAPACITY)
+_OFF_BASE = wp.constant(2 * ITEM_CAPACITY + MAX_CELL_PARTICLES)
+_OFFW_BASE = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+_P1 = wp.constant(2048)
+_P2 = wp.constant(2048 * 2048)
 
 _SYNC = """
 #if defined(__CUDA_ARCH__)
@@ -92,9 +98,9 @@ def _shared_f64(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
 
 _SHARED_I32 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ int buf[{ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES + 1}];
+__shared__ int buf[{2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES}];
 #else
-static int buf[{ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES + 1}];
+static int buf[{2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -186,14 +192,17 @@ def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, pi: 
                skin: wp.float64, w0: wp.float64, cs0: wp.float64, sn0: wp.float64, plane_normal: wp.array[wp.vec3d],
                plane_offset: wp.array[wp.float64]):
     """Whether candidate ``k`` of particle ``p`` of the cell (cell mates ``0 .. count - 1``, then the
-    planes) is within the skin: 1 a cell mate, 2 a plane, 0 neither (or no such candidate)."""
+    planes) is within the skin: 1 a cell mate above ``p``, 3 one below, 2 a plane, 0 neither (or no such
+    candidate). The test is symmetric: ``k`` is within the skin of ``p`` exactly when ``p`` is of ``k``."""
     if p >= count or k >= n_cand or k == p:
         return wp.int32(0)
     if k < count:
         d = _sh_vec(k * _STRIDE) - pi
         reach = ri + _sh(k * _STRIDE + 36) + skin
         if wp.dot(d, d) < reach * reach:
-            return wp.int32(1)
+            if k > p:
+                return wp.int32(1)
+            return wp.int32(3)
         return wp.int32(0)
     kp = k - count
     nrm = plane_normal[kp]
@@ -226,7 +235,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     law = contact if contact_precision == "float64" else contact_f32
-    pair_contact = law.pair_contact
+    pair_contact_ij = law.pair_contact_ij
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
 
@@ -336,7 +345,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     th0 = cth + (cthd + half * cthdd * tau0) * tau0
                     cs0 = wp.cos(th0)
                     sn0 = wp.sin(th0)
-                    # pass 1: each particle's numbers of pair and wall candidates (packed)
+                    # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
+                    # below it) and planes, packed
                     for p in range(g, p_end, groups):
                         pi = zv
                         ri = zero
@@ -348,18 +358,20 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             k = it * lanes + sub
                             kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
                                               plane_offset)
-                            bits_p = _group_ballot(_is(kind, 1), lanes)
+                            bits_o = _group_ballot(_is(kind, 1), lanes)
+                            bits_i = _group_ballot(_is(kind, 3), lanes)
                             bits_w = _group_ballot(_is(kind, 2), lanes)
-                            n_pack = n_pack + _popc_below(bits_p, 32) + _PACK * _popc_below(bits_w, 32)
+                            n_pack = (n_pack + _popc_below(bits_o, 32) + _P1 * _popc_below(bits_i, 32)
+                                      + _P2 * _popc_below(bits_w, 32))
                         if p < count and sub == 0:
                             _shared_i32(_NP_BASE + p, n_pack, 1)
                     block_sync()
-                    # pass 2: first items of each particle, and its candidates again, into place
+                    # pass 2: first entries of each particle, and its candidates again, into place
                     total = wp.int32(0)
                     for j in range(count):
                         total = total + _shared_i32(_NP_BASE + j, 0, 0)
-                    n_pairs = total % _PACK
-                    n_items = n_pairs + total / _PACK
+                    n_pairs = total % _P1
+                    n_items = n_pairs + total / _P2
                     if n_items > _ITEM_CAP:
                         if local == 0:
                             wp.atomic_add(flag_out, 1, 1)
@@ -373,27 +385,49 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             ri = _sh(p * _STRIDE + 36)
                             for j in range(p):
                                 before = before + _shared_i32(_NP_BASE + j, 0, 0)
-                        pair0 = before % _PACK
-                        wall0 = n_pairs + before / _PACK
+                        own0 = before % _P1
+                        in0 = (before / _P1) % _P1
+                        wall0 = n_pairs + before / _P2
                         if p < count and sub == 0:
-                            _shared_i32(_OFF_BASE + p, pair0 + _PACK * wall0, 1)
-                        run_p = wp.int32(0)
+                            _shared_i32(_OFF_BASE + p, own0 + _P1 * in0, 1)
+                            _shared_i32(_OFFW_BASE + p, wall0, 1)
+                        run_o = wp.int32(0)
+                        run_i = wp.int32(0)
                         run_w = wp.int32(0)
                         for it in range(n_it):
                             k = it * lanes + sub
                             kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
                                               plane_offset)
-                            bits_p = _group_ballot(_is(kind, 1), lanes)
+                            bits_o = _group_ballot(_is(kind, 1), lanes)
+                            bits_i = _group_ballot(_is(kind, 3), lanes)
                             bits_w = _group_ballot(_is(kind, 2), lanes)
                             slot = _ITEM_CAP
+                            base = 0
                             if kind == 1:
-                                slot = pair0 + run_p + _popc_below(bits_p, sub)
+                                slot = own0 + run_o + _popc_below(bits_o, sub)
+                            elif kind == 3:
+                                slot = in0 + run_i + _popc_below(bits_i, sub)
+                                base = _IN_BASE
                             elif kind == 2:
                                 slot = wall0 + run_w + _popc_below(bits_w, sub)
                             if slot < _ITEM_CAP:
-                                _shared_i32(slot, p * 128 + k, 1)
-                            run_p = run_p + _popc_below(bits_p, 32)
+                                _shared_i32(base + slot, p * 128 + k, 1)
+                            run_o = run_o + _popc_below(bits_o, 32)
+                            run_i = run_i + _popc_below(bits_i, 32)
                             run_w = run_w + _popc_below(bits_w, 32)
+                    block_sync()
+                    # pass 3: each incoming entry (p, k < p) becomes the index of the item (k, p)
+                    for e in range(local, wp.min(n_pairs, _ITEM_CAP), wp.block_dim()):
+                        code = _shared_i32(_IN_BASE + e, 0, 0)
+                        p = code / 128
+                        k = code - p * 128
+                        o = _shared_i32(_OFF_BASE + k, 0, 0) % _P1
+                        o1 = wp.min(o + _shared_i32(_NP_BASE + k, 0, 0) % _P1, _ITEM_CAP)
+                        found = wp.int32(-1)
+                        for it in range(o, o1):
+                            if _shared_i32(it, 0, 0) == k * 128 + p:
+                                found = it
+                        _shared_i32(_IN_BASE + e, found, 1)
                     block_sync()
                 for s in range(4):
                     tau = (wp.float64(step) + stage_c(s)) * dt
@@ -407,7 +441,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # the stage reads one state buffer and its owners write the next stage into the other
                     rd = (s % 2) * 9
                     wr = 9 - rd
-                    # every thread evaluates whole contact items: force and torque on the item's particle
+                    # every thread evaluates whole contact items: a pair's force on its first particle and
+                    # both particles' torques, or a plane's force and torque on its particle
                     for it in range(local, n_items, wp.block_dim()):
                         code = _shared_i32(it, 0, 0)
                         p = code / 128
@@ -420,15 +455,18 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         mi = _sh(bp + 37)
                         fc = zv
                         tc = zv
+                        tk = zv
                         if k < count:
                             bk = k * _STRIDE
-                            fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3),
-                                                             _sh_vec(bk + rd + 6), _sh(bk + 36), _sh(bk + 37), kpp, a_pp,
-                                                             mu_pp, friction_rate)
-                            i_pn = i_pn + bh * pn
-                            i_pf = i_pf + bh * pf
+                            fc, tc, tk, pn, pf, u = pair_contact_ij(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                    _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
+                                                                    _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
+                                                                    friction_rate)
+                            # the pair's halves of both particles
+                            i_pn = i_pn + bh * (pn + pn)
+                            i_pf = i_pf + bh * (pf + pf)
                             if last:
-                                i_u = i_u + u
+                                i_u = i_u + (u + u)
                         else:
                             # the cell's rotation, on the threads that need it (FP64 cos and sin cost about
                             # as much as a contact)
@@ -446,27 +484,39 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             i_pf = i_pf + bh * pf
                             if last:
                                 i_u = i_u + u
-                        _sh_set_vec(_ITEM_BASE + it * _ITEM_STRIDE, fc)
-                        _sh_set_vec(_ITEM_BASE + it * _ITEM_STRIDE + 3, tc)
+                        ib = _ITEM_BASE + it * _ITEM_STRIDE
+                        _sh_set_vec(ib, fc)
+                        _sh_set_vec(ib + 3, tc)
+                        _sh_set_vec(ib + 6, tk)
                     block_sync()
-                    # every particle sums its items (its pairs, then its walls: candidates ascending) and
-                    # advances into the other state buffer
+                    # every particle sums its items in candidate order (mates below it, mates above it,
+                    # planes) and advances into the other state buffer
                     for p in range(local, count, wp.block_dim()):
                         bp = p * _STRIDE
                         npk = _shared_i32(_NP_BASE + p, 0, 0)
                         off = _shared_i32(_OFF_BASE + p, 0, 0)
                         f = zv
                         tq = zv
-                        e0 = off % _PACK
-                        e1 = wp.min(e0 + npk % _PACK, _ITEM_CAP)
+                        e0 = off / _P1
+                        e1 = wp.min(e0 + (npk / _P1) % _P1, _ITEM_CAP)
                         for e in range(e0, e1):
-                            f = f + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE)
-                            tq = tq + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE + 3)
-                        e0 = off / _PACK
-                        e1 = wp.min(e0 + npk / _PACK, _ITEM_CAP)
+                            it = _shared_i32(_IN_BASE + e, 0, 0)
+                            if it >= 0:
+                                ib = _ITEM_BASE + it * _ITEM_STRIDE
+                                f = f - _sh_vec(ib)
+                                tq = tq + _sh_vec(ib + 6)
+                        e0 = off % _P1
+                        e1 = wp.min(e0 + npk % _P1, _ITEM_CAP)
                         for e in range(e0, e1):
-                            f = f + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE)
-                            tq = tq + _sh_vec(_ITEM_BASE + e * _ITEM_STRIDE + 3)
+                            ib = _ITEM_BASE + e * _ITEM_STRIDE
+                            f = f + _sh_vec(ib)
+                            tq = tq + _sh_vec(ib + 3)
+                        e0 = _shared_i32(_OFFW_BASE + p, 0, 0)
+                        e1 = wp.min(e0 + npk / _P2, _ITEM_CAP)
+                        for e in range(e0, e1):
+                            ib = _ITEM_BASE + e * _ITEM_STRIDE
+                            f = f + _sh_vec(ib)
+                            tq = tq + _sh_vec(ib + 3)
                         # RK4 stage of the particle
                         dq = _sh_vec(bp + rd + 3)
                         dqd = f / _sh(bp + 37) + gravity
