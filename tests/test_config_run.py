@@ -105,10 +105,13 @@ def test_rig_cli_characterizes_and_refuses_bad_files(device, tmp_path, capsys):
     assert "no such result file" in capsys.readouterr().err
 
 
-def test_warns_when_the_bed_still_compacts(device, tmp_path):
-    """A fill whose deposition left balls perched (seed 4) still has them falling into place after a
-    4 ms settle: the run says so; after 50 ms of settling no ball sinks by a tenth of a radius (measured:
-    0.58 mm, then 4 um)."""
+def test_warns_when_the_bed_still_compacts(device, tmp_path, capsys):
+    """A fill whose deposition left balls perched (seed 4) still has a ball falling at the end of a 4 ms
+    settle: the run warns, naming the speed and run.settle_time; after 50 ms of settling the fastest ball
+    moves far slower than the limit and no warning is written (measured: 34 mm/s, then 0.1 mm/s vertically;
+    the record then sinks 0.59 mm, then 4 um)."""
+    from warpdamp.api import SETTLED_VERTICAL_SPEED
+
     base = {"rig": {"enabled": True, "frequency": 100.0, "acceleration": 0.3},
             "particles": {"per_cell": 6},
             "run": {"duration": 0.04, "dt": 2e-6, "record_rate": 20000.0, "seed": 4, "device": device}}
@@ -117,7 +120,39 @@ def test_warns_when_the_bed_still_compacts(device, tmp_path):
         cfg = dict(base, run=dict(base["run"], settle_time=settle))
         res = warpdamp.run(warpdamp.load_config(cfg), str(tmp_path / f"s{settle}.h5"), progress=False)
         with h5py.File(tmp_path / f"s{settle}.h5") as f:
-            out[settle] = (res.summary["max_sinking_m"][0], "warning_case_0" in f.attrs)
+            a = f["particles"].attrs
+            assert a["units_settle_max_vertical_speed"] == "m/s"
+            assert a["settle_max_vertical_speed"][0] == res.summary["settle_max_vertical_speed_m_s"][0]
+            out[settle] = (res.summary["settle_max_vertical_speed_m_s"][0], res.summary["max_sinking_m"][0],
+                           f.attrs.get("warning_case_0", ""), capsys.readouterr().err)
     r = 1.25e-3
-    assert out[0.004][0] > 0.1 * r and out[0.004][1]
-    assert out[0.05][0] < 0.1 * r and not out[0.05][1]
+    v, sink, warning, err = out[0.004]
+    assert v > SETTLED_VERTICAL_SPEED and sink > 0.1 * r
+    assert "mm/s" in warning and "lengthen run.settle_time" in warning and warning in err
+    v, sink, warning, err = out[0.05]
+    assert v < SETTLED_VERTICAL_SPEED and sink < 0.1 * r
+    assert warning == "" and "warning" not in err
+
+
+def test_a_driven_bed_that_rearranges_from_a_settled_start_does_not_warn(device, tmp_path):
+    """Under the paper's random drive (10 N RMS) a settled bed of 18 balls fluidizes and rearranges: a ball
+    ends the record lower than it started by more than a tenth of its radius, which the earlier sinking
+    criterion took for an unsettled start. The same bed undriven sinks by less than that, and at the end of
+    the 0.15 s settle no ball moved near the limit: neither run warns (measured: 1.3 mm and 0.07 mm sunk,
+    0.57 mm/s; about 22 s on a 2-core CPU)."""
+    from warpdamp.api import SETTLED_VERTICAL_SPEED
+
+    out = {}
+    for drive in ("random", "none"):
+        cfg = {"cells": {"layout": "list", "positions": [0.80, 0.82, 0.84, 0.846]},
+               "particles": {"per_cell": 18}, "drive": {"type": drive, "rms": 10.0},
+               "run": {"duration": 0.1, "settle_time": 0.15, "seed": 1, "coupling": "subcycle",
+                       "record_rate": 20000.0, "device": device}}
+        res = warpdamp.run(warpdamp.load_config(cfg), str(tmp_path / f"{drive}.h5"), progress=False)
+        with h5py.File(res.path) as f:
+            out[drive] = (res.summary["max_sinking_m"][0], res.summary["settle_max_vertical_speed_m_s"][0],
+                          [k for k in f.attrs if k.startswith("warning")])
+    r = 1.25e-3
+    assert out["random"][0] > 0.1 * r > out["none"][0]
+    assert out["random"][1] < SETTLED_VERTICAL_SPEED
+    assert out["random"][2] == [] and out["none"][2] == []

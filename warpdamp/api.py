@@ -171,13 +171,16 @@ def build(config: Config, device: str | None = None):
 
 def settle(model, state, solver, duration: float, restitution: float = 0.3, progress=None):
     """Let the particles settle under gravity in cells held at rest, with extra normal damping
-    (restitution ``restitution``); the measured record starts afterwards from t = 0."""
+    (restitution ``restitution``); the measured record starts afterwards from t = 0, particles at rest.
+
+    Returns the particle velocities at the end of the settle, before they are zeroed [m/s], shape
+    (n_particles, 3) (absolute = relative to the cell: the cells are at rest); zeros if nothing settled."""
     import warp as wp
 
     from .builder import tsuji_alpha
 
     if model.n_particles == 0 or duration <= 0:
-        return
+        return np.zeros((model.n_particles, 3))
     # cells at rest need no beam: the subcycled particle kernel alone advances the particles (the same
     # RK4 and contacts, summed in the same order on the CPU), many steps per launch
     fast = None
@@ -212,6 +215,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     model.case_contact.assign(contact)
     if fast is not None:
         fast.check()
+    qd_end = state.particle_qd.numpy()[: model.n_particles].copy()
     # restart the clock and the ledger; particles at rest
     state.step.zero_()
     state.energy.zero_()
@@ -219,6 +223,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     state.particle_w.zero_()
     state.sync_stage()
     wp.synchronize_device(model.device)
+    return qd_end
 
 
 def static_equilibrium(model, state, solver):
@@ -311,9 +316,15 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         solver = SolverRK4(model, use_graph=run_c["cuda_graph"])
         bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress)
         t0 = _time.perf_counter()
-        settle(model, state, solver, run_c["settle_time"], progress=bar)
+        qd_settled = settle(model, state, solver, run_c["settle_time"], progress=bar)
         summary["settle_wall_s"] = _time.perf_counter() - t0
         static_equilibrium(model, state, solver)
+        vz, speed, warnings = _settle_check(writer, model, qd_settled, run_c["settle_time"], run_c["gravity"])
+        summary.update(settle_max_vertical_speed_m_s=vz, settle_max_speed_m_s=speed)
+        if warnings:  # now, before the record: a long run can be stopped and restarted with a longer settle
+            import sys
+
+            print("\n" * bool(bar.line) + "\n".join(f"warpdamp: warning: {m}" for m in warnings), file=sys.stderr)
         solver.evaluate(state)
         ff = fill_fractions(model, state)
         summary["fill_fraction"] = ff.tolist()
@@ -341,7 +352,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        wall_s_per_simulated_s=wall / run_c["duration"],
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
-        summary["max_sinking_m"] = _compaction_check(writer, model, state)
+        summary["max_sinking_m"] = _max_sinking(writer, model, state)
         if hasattr(solver, "check"):
             try:
                 solver.check()
@@ -363,13 +374,76 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     return RunResult(output, summary)
 
 
-def _compaction_check(writer, model, state) -> list:
-    """Largest sinking of a ball relative to its cell over the record [m], per case. The random
-    deposition can leave a ball perched that takes up to ~0.1 s to find its place; a ball that sank by
-    more than a tenth of its radius during the record means the record did not start from a settled bed
-    (or the packing rearranged): warn, so that its damping is not read as that of a settled bed."""
-    import sys
+# [m/s] largest vertical ball speed at the end of the settle that still counts as a settled bed (measured:
+# see _settle_check)
+SETTLED_VERTICAL_SPEED = 0.01
 
+
+def _settle_check(writer, model, qd_settled, settle_time: float, gravity: float):
+    """Was the bed still moving when the record started? The largest vertical ball speed at the end of the
+    settle (cells at rest: absolute = relative to the cell) per case, against ``SETTLED_VERTICAL_SPEED``.
+
+    The random deposition (``geometry.fill_cell``) leaves balls perched or with a gap below them; they fall
+    into place during the settle. Measured on the CPU (dt = 1 us): the largest |v_z| per case at the end of
+    the settle [mm/s], in brackets how far a ball then sank in a quiet 0.1 s continuation from rest [mm]
+    (r = 1.25 mm, 0.1 r = 0.125 mm):
+
+    - 4 cells, seeds 1-4, 6 | 18 balls: 2 ms 17.7-19.6 | 19.6; 4 ms 33-37 | 39 (free fall, g t); 10 ms
+      29-95 | 89-98; 50 ms 0.13-19 | 1.3-31; 150 ms 0.12-1.3 | 0.57-1.2 (18 balls, seed 1: [0.07])
+    - 80 cells (the default patch), 6 balls, seeds 1-3: 4 ms 39 [1.4]; 20 ms 109 [1.1]; 50 ms 46, 105
+      [0.95, 0.94]; 100 ms 36, 7.4, 15 [0.41, 0.35, 0.92]; 150 ms 6.0, 8.3, 13 [0.17, 0.12, 0.16]; 300 ms
+      4.2. 18 balls, seed 1: 4 ms 39 [1.8]; 50 ms 40 [0.96]; 150 ms 24 [0.91]; 300 ms 4.8 [0.38]
+
+    The limit, 10 mm/s (g x 1 ms), lies well above what the 4-cell beds keep after 150 ms (at most 1.3 mm/s;
+    18 balls, seed 1, then sank 0.07 mm) and the 80-cell beds after 300 ms (4.2, 4.8), and well below a ball
+    still falling after 2-20 ms (18-109 mm/s); in the 80-cell beds after 100-150 ms, where creeping and
+    settled cells mix, it parts them as well as any limit does: above 8.3 (sank 0.12), under 13-15 (sank
+    0.16, 0.92). The vertical component, because the speed also counts balls rolling along the floor (no
+    rolling resistance: up to 27 mm/s after 150 ms), which do not sink. A ball falling freely through 0.1 r
+    reaches sqrt(0.2 g r) = 50 mm/s, more than a 4 ms settle leaves (g t = 39 mm/s): no limit. Not caught: a
+    ball creeping off its perch more slowly (80-cell beds at 4.8-7.4 mm/s still sank 0.17-0.38 mm in 0.1 s).
+    A settle shorter than limit / g (1.0 ms) cannot build up the speed: flagged as too short to tell. The
+    record's own sinking is no test: under a drive the bed fluidizes and rearranges, so balls of a settled
+    start sink by millimetres (:func:`_max_sinking`).
+
+    Writes ``/particles`` attributes ``settle_max_vertical_speed``, ``settle_max_speed`` (n_cases,) [m/s] and
+    ``settled_vertical_speed`` [m/s] (the limit), each with ``units_<name>``, and ``warning_case_{k}`` on
+    ``/``. Returns (largest vertical speed per case [m/s], largest speed per case [m/s], warning messages)."""
+    h = model.host
+    case = h["cell_case"][h["particle_cell"]]
+    vz, speed = np.abs(qd_settled[:, 2]), np.linalg.norm(qd_settled, axis=1)
+    vz_max = [float(np.max(vz[case == k], initial=0.0)) for k in range(model.n_cases)]
+    speed_max = [float(np.max(speed[case == k], initial=0.0)) for k in range(model.n_cases)]
+    a = writer.f["particles"].attrs
+    for name, value in (("settle_max_vertical_speed", vz_max), ("settle_max_speed", speed_max),
+                        ("settled_vertical_speed", SETTLED_VERTICAL_SPEED)):
+        a[name] = value
+        a[f"units_{name}"] = "m/s"
+    limit = SETTLED_VERTICAL_SPEED * 1e3
+    warnings = []
+    for k in range(model.n_cases):
+        if not np.any(case == k):
+            continue
+        if settle_time * gravity < SETTLED_VERTICAL_SPEED:
+            msg = (f"case {k}: run.settle_time = {settle_time:g} s is too short to tell whether the bed settled "
+                   f"(a ball falling freely for that long reaches {settle_time * gravity * 1e3:.3g} mm/s, under "
+                   f"the {limit:g} mm/s limit): the record may start from the random deposition; lengthen "
+                   "run.settle_time")
+        elif vz_max[k] > SETTLED_VERTICAL_SPEED:
+            msg = (f"case {k}: at the end of the {settle_time:g} s settle a ball still moved at "
+                   f"{vz_max[k] * 1e3:.3g} mm/s vertically (a settled bed: under {limit:g} mm/s): the record "
+                   "did not start from a settled bed; lengthen run.settle_time")
+        else:
+            continue
+        writer.f.attrs[f"warning_case_{k}"] = msg
+        warnings.append(msg)
+    return vz_max, speed_max, warnings
+
+
+def _max_sinking(writer, model, state) -> list:
+    """Largest sinking of a ball relative to its cell over the record [m], per case: reported, not judged.
+    Under the paper's random drive the bed fluidizes and rearranges, so balls of a settled start sink by
+    millimetres; whether the start was settled is :func:`_settle_check`'s question."""
     if model.n_particles == 0:
         return []
     h = model.host
@@ -379,18 +453,8 @@ def _compaction_check(writer, model, state) -> list:
     kin1 = state.cell_kin.numpy()[: model.n_cells, 0]
     pc = h["particle_cell"]
     sink = (z0 - kin0[pc]) - (z1 - kin1[pc])
-    out = []
-    for k in range(model.n_cases):
-        sel = h["cell_case"][pc] == k
-        worst = float(np.max(sink[sel])) if np.any(sel) else 0.0
-        out.append(worst)
-        i = np.flatnonzero(sel)[np.argmax(sink[sel])] if np.any(sel) else 0
-        if worst > 0.1 * h["particle_radius"][i]:
-            msg = (f"case {k}: a ball sank by {worst * 1e3:.3g} mm relative to its cell during the record: "
-                   "the bed was still compacting (or rearranged); lengthen run.settle_time for a settled start")
-            print(f"warpdamp: warning: {msg}", file=sys.stderr)
-            writer.f.attrs[f"warning_case_{k}"] = msg
-    return out
+    case = h["cell_case"][pc]
+    return [float(np.max(sink[case == k])) if np.any(case == k) else 0.0 for k in range(model.n_cases)]
 
 
 def _write_static(writer, model, modal, c, sensors_y):
