@@ -435,6 +435,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     wd = cwd + cwdd * tau
                     th = cth + (cthd + half * cthdd * tau) * tau
                     thd = cthd + cthdd * tau
+                    # the cell's rotation: once per stage where one thread evaluates every item (the CPU),
+                    # else on the wall-item threads alone (FP64 cos and sin cost about as much as a contact)
+                    cs_1 = wp.float64(1.0)
+                    sn_1 = zero
+                    if wp.block_dim() == 1:
+                        cs_1 = wp.cos(th)
+                        sn_1 = wp.sin(th)
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1
@@ -468,10 +475,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             if last:
                                 i_u = i_u + (u + u)
                         else:
-                            # the cell's rotation, on the threads that need it (FP64 cos and sin cost about
-                            # as much as a contact)
-                            cs = wp.cos(th)
-                            sn = wp.sin(th)
+                            cs = cs_1
+                            sn = sn_1
+                            if wp.block_dim() > 1:
+                                cs = wp.cos(th)
+                                sn = wp.sin(th)
                             kp = k - count
                             fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
                                                                         plane_offset[kp], w, cs, sn, wd, thd, kpw,

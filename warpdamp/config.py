@@ -87,7 +87,7 @@ SCHEMA = {
     "run": {
         "duration": (0.02, _POS),  # [s] measured record
         "dt": (1.0e-6, _POS),  # [s] RK4 step
-        "settle_time": (0.05, _NONNEG),  # [s] particle settling before the record (cells at rest)
+        "settle_time": (0.3, _NONNEG),  # [s] particle settling before the record (cells at rest)
         "seed": (1, None),  # seed of the particle filling (and the drive)
         "device": ("cpu", None),  # Warp device: "cpu", "cuda:0"
         "record_rate": (50000.0, _POS),  # [Hz] recorder sample rate (a divisor of 1/dt)
