@@ -410,7 +410,8 @@ def _settle_check(writer, model, qd_settled, settle_time: float, gravity: float)
     ``settled_vertical_speed`` [m/s] (the limit), each with ``units_<name>``, and ``warning_case_{k}`` on
     ``/``. Returns (largest vertical speed per case [m/s], largest speed per case [m/s], warning messages)."""
     h = model.host
-    case = h["cell_case"][h["particle_cell"]]
+    # a particle-free model holds empty (float) index arrays
+    case = np.asarray(h["cell_case"], dtype=np.int64)[np.asarray(h["particle_cell"], dtype=np.int64)]
     vz, speed = np.abs(qd_settled[:, 2]), np.linalg.norm(qd_settled, axis=1)
     vz_max = [float(np.max(vz[case == k], initial=0.0)) for k in range(model.n_cases)]
     speed_max = [float(np.max(speed[case == k], initial=0.0)) for k in range(model.n_cases)]
