@@ -188,14 +188,15 @@ def _is(x: wp.int32, v: wp.int32):
 
 
 @wp.func
-def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, pi: wp.vec3d, ri: wp.float64,
-               skin: wp.float64, w0: wp.float64, cs0: wp.float64, sn0: wp.float64, plane_normal: wp.array[wp.vec3d],
-               plane_offset: wp.array[wp.float64]):
+def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, skin: wp.float64, w0: wp.float64,
+               cs0: wp.float64, sn0: wp.float64, plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64]):
     """Whether candidate ``k`` of particle ``p`` of the cell (cell mates ``0 .. count - 1``, then the
     planes) is within the skin: 1 a cell mate above ``p``, 3 one below, 2 a plane, 0 neither (or no such
     candidate). The test is symmetric: ``k`` is within the skin of ``p`` exactly when ``p`` is of ``k``."""
     if p >= count or k >= n_cand or k == p:
         return wp.int32(0)
+    pi = _sh_vec(p * _STRIDE)
+    ri = _sh(p * _STRIDE + 36)
     if k < count:
         d = _sh_vec(k * _STRIDE) - pi
         reach = ri + _sh(k * _STRIDE + 36) + skin
@@ -213,6 +214,14 @@ def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, pi: 
     if gap < ri + skin:
         return wp.int32(2)
     return wp.int32(0)
+
+
+@wp.func
+def _kind_ballots(kind: wp.int32, lanes: wp.int32):
+    """Ballots of the thread's group over candidate kinds (see :func:`_candidate`): mates above, mates
+    below, planes (all 32 lanes of the warp must take part)."""
+    return (_group_ballot(_is(kind, 1), lanes), _group_ballot(_is(kind, 3), lanes),
+            _group_ballot(_is(kind, 2), lanes))
 
 
 @wp.func
@@ -348,19 +357,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
                     # below it) and planes, packed
                     for p in range(g, p_end, groups):
-                        pi = zv
-                        ri = zero
-                        if p < count:
-                            pi = _sh_vec(p * _STRIDE)
-                            ri = _sh(p * _STRIDE + 36)
                         n_pack = wp.int32(0)
                         for it in range(n_it):
                             k = it * lanes + sub
-                            kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
-                                              plane_offset)
-                            bits_o = _group_ballot(_is(kind, 1), lanes)
-                            bits_i = _group_ballot(_is(kind, 3), lanes)
-                            bits_w = _group_ballot(_is(kind, 2), lanes)
+                            kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
+                            bits_o, bits_i, bits_w = _kind_ballots(kind, lanes)
                             n_pack = (n_pack + _popc_below(bits_o, 32) + _P1 * _popc_below(bits_i, 32)
                                       + _P2 * _popc_below(bits_w, 32))
                         if p < count and sub == 0:
@@ -377,12 +378,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             wp.atomic_add(flag_out, 1, 1)
                         n_items = _ITEM_CAP
                     for p in range(g, p_end, groups):
-                        pi = zv
-                        ri = zero
                         before = wp.int32(0)
                         if p < count:
-                            pi = _sh_vec(p * _STRIDE)
-                            ri = _sh(p * _STRIDE + 36)
                             for j in range(p):
                                 before = before + _shared_i32(_NP_BASE + j, 0, 0)
                         own0 = before % _P1
@@ -396,11 +393,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         run_w = wp.int32(0)
                         for it in range(n_it):
                             k = it * lanes + sub
-                            kind = _candidate(p, k, count, n_cand, pi, ri, skin, w0, cs0, sn0, plane_normal,
-                                              plane_offset)
-                            bits_o = _group_ballot(_is(kind, 1), lanes)
-                            bits_i = _group_ballot(_is(kind, 3), lanes)
-                            bits_w = _group_ballot(_is(kind, 2), lanes)
+                            kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
+                            bits_o, bits_i, bits_w = _kind_ballots(kind, lanes)
                             slot = _ITEM_CAP
                             base = 0
                             if kind == 1:
