@@ -38,9 +38,8 @@ for what in "${@:-all}"; do
     T=60 bench --balls 28 --sim-time 0.002
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt"
-    timeout 240 python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-2} --block 0.5 \
-      --steps 10,20 --out "$OUT/convergence" 2>&1 | grep -v -e '^Module' -e 'warning' | tail -8 | tee "$OUT/convergence.txt"
-    rm -f "$OUT"/convergence/*.h5 ;;
+    timeout 240 python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-0.5} --block 0.25 \
+      --steps 10 --seeds 8 --drop-h5 --out "$OUT/convergence" 2>&1 | grep -v -e '^Module' -e 'warning' | tail -12 | tee "$OUT/convergence.txt" ;;
   esac
   case $what in
   bench|all)
@@ -74,6 +73,8 @@ for what in "${@:-all}"; do
   esac
   case $what in
   converge)
-    timeout ${T:-400} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --out "$OUT/convergence" 2>&1 | grep -v '^Module' | tail -30 | tee "$OUT/convergence.txt" ;;
+    # the 8-seed study (the per-stage reference batch takes ~380 s per simulated second on an H100)
+    timeout ${T:-580} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-1.2} --block 0.6 \
+      --steps 10 --seeds 8 --drop-h5 --out "$OUT/convergence" 2>&1 | grep -v -e '^Module' -e 'warning' | tail -30 | tee "$OUT/convergence.txt" ;;
   esac
 done
