@@ -13,13 +13,16 @@ The beam is advanced once per coupling interval of ``n_sub`` particle steps:
 
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
 latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's
-particle state lives in shared memory; each particle is served by a group of ``lanes`` threads of one
-warp that split its contact list and sum their forces by warp shuffles. Contact lists are rebuilt every
-``list_steps`` steps with a skin (pairs and walls closer than ``skin`` at the rebuild), and a particle
-faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently. On the
-CPU the kernel runs one lane per block: the same code, the same contacts, summed in the order of the
-per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on cooperative CPU
-fibers (the tests do).
+particle state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group
+per particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer
+than ``skin``) by warp ballots and lay them out as the cell's contact items: every pair of cell mates once,
+then every particle-plane candidate. At every RK stage each thread evaluates whole items (a warp runs
+mostly one contact law), then one thread per particle sums its items in candidate order and advances it;
+one barrier after each of the two phases. A particle faster than ``skin / (4 list_steps dt)`` raises a
+flag, so that no contact can be missed silently, and a cell whose items overflow ``ITEM_CAPACITY`` raises
+another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in the
+order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
+cooperative CPU fibers (the tests do).
 """
 
 import warp as wp
@@ -280,14 +283,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             flag_out: wp.array[wp.int32],
         ):
             """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
-            threads: particle ``p`` is served by group ``p % groups``, lane ``sub`` of a group takes every
-            ``lanes``-th entry of the particle's contact list).
+            threads: at a list rebuild particle ``p`` is served by group ``p % groups``, lane ``sub`` of a
+            group testing every ``lanes``-th candidate; at a stage thread ``local`` evaluates every
+            ``block_dim``-th contact item and then sums and advances every ``block_dim``-th particle).
 
             ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
-            the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``) and adds 1 to
+            the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``), adds 1 to
             ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
-            lists, rebuilt every ``list_steps`` steps, may then have missed a contact). Particle state arrays
-            are read at the start and written at the end.
+            lists, rebuilt every ``list_steps`` steps, may then have missed a contact) and to ``flag_out[1]``
+            for every rebuild with more than ``ITEM_CAPACITY`` items (contacts then dropped). Particle state
+            arrays are read at the start and written at the end.
             """
             c, local = wp.tid()
             groups = wp.block_dim() / lanes
