@@ -1,0 +1,63 @@
+"""Contact items of the subcycled kernel on a settled fill: per cell, the pairs of cell mates and the
+particle-plane candidates within the skin (a tenth of the radius), as the kernel lays them out at a list
+rebuild; prints their mean and largest counts against the kernel's capacity.
+
+    python benchmarks/contact_items.py --balls 28 --settle 0.02
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+
+def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
+    """(pairs, planes) within the skin per cell, arrays (n_cells,), of the default 80-cell patch after a
+    ``settle`` [s] under gravity (cells at rest, so positions are relative to the cell and planes fixed)."""
+    import warp as wp
+
+    import warpdamp
+    from warpdamp.api import build, settle as settle_fn
+    from warpdamp.solver import SolverRK4
+
+    wp.config.quiet = True
+    cfg = warpdamp.load_config({"particles": {"per_cell": balls},
+                                "run": {"duration": 0.01, "settle_time": settle, "seed": seed, "device": device}})
+    model, _, _ = build(cfg, device)
+    state = model.state()
+    settle_fn(model, state, SolverRK4(model), settle)
+    q = state.particle_q.numpy()
+    h = model.host
+    shape, radius = h["shape"], h["particle_radius"]
+    skin = 0.1 * float(radius.min())
+    pairs, planes = [], []
+    for s, n in zip(h["cell_particle_start"], h["cell_particle_count"]):
+        x, r = q[s:s + n], radius[s:s + n]
+        d = np.linalg.norm(x[:, None] - x[None], axis=2)
+        pairs.append(int(np.sum(np.triu(d < r[:, None] + r[None] + skin, 1))))
+        gap = shape.offsets[None, :] - x @ shape.normals.T
+        planes.append(int(np.sum(gap < r[:, None] + skin)))
+    return np.asarray(pairs), np.asarray(planes)
+
+
+def main(argv=None):
+    from warpdamp.kernels.subcycle import ITEM_CAPACITY
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--balls", type=int, default=28)
+    p.add_argument("--settle", type=float, default=0.02, help="settle under gravity [s]")
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--device", default="cpu")
+    a = p.parse_args(argv)
+    pairs, planes = count_items(a.balls, a.settle, a.device, a.seed)
+    items = pairs + planes
+    print(f"{a.balls} balls per cell, {len(items)} cells, {a.settle:g} s settle: pair items {pairs.mean():.1f} "
+          f"(max {pairs.max()}), plane items {planes.mean():.1f} (max {planes.max()}), items {items.mean():.1f} "
+          f"(max {items.max()}) of a capacity of {ITEM_CAPACITY}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
