@@ -11,7 +11,9 @@ scheme's error, so their FRFs differ by the statistical scatter of the estimate 
 records every scheme as one batch of N cases (fill and drive seeds 1..N, the same N in every scheme, one
 launch set each); per mode the table gives the mean over the seeds of each scheme's relative difference
 from the reference of the same seed, with its standard error (paired by seed), and the spread of the
-reference itself over the seeds (the scatter of one record).
+reference itself over the seeds (the scatter of one record). ``--reference subcycle1`` takes the subcycled
+coupling with one step per interval as the reference of long records (two steps of an argument: that scheme
+against the per-stage one on short records, then the longer intervals against it on long ones).
 """
 
 from __future__ import annotations
@@ -77,9 +79,14 @@ def main(argv=None):
     p.add_argument("--fmax", type=float, default=1000.0, help="highest mode frequency read [Hz]")
     p.add_argument("--out", default="convergence")
     p.add_argument("--drop-h5", action="store_true", help="delete each record's HDF5 file once it is read")
+    p.add_argument("--reference", default="stage", choices=("stage", "subcycle1"),
+                   help="the reference record: the per-stage coupling, or the subcycled one with 1 step per interval "
+                        "(which tests/test_subcycle.py ties to the per-stage one within 1e-4; several times cheaper "
+                        "on the GPU, for long records)")
     a = p.parse_args(argv)
     os.makedirs(a.out, exist_ok=True)
-    runs = [("stage", 1)] + [("subcycle", int(n)) for n in a.steps.split(",") if n]
+    ref_run = ("stage", 1) if a.reference == "stage" else ("subcycle", 1)
+    runs = [ref_run] + [("subcycle", int(n)) for n in a.steps.split(",") if n and ("subcycle", int(n)) != ref_run]
     table, bands, ref = [], None, None
     for coupling, n in runs:
         name = f"{coupling}{n if coupling == 'subcycle' else ''}_seeds{a.seeds}"

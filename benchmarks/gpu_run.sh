@@ -73,8 +73,10 @@ for what in "${@:-all}"; do
   esac
   case $what in
   converge)
-    # the 8-seed study (the per-stage reference batch takes ~380 s per simulated second on an H100)
-    timeout ${T:-580} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-1.2} --block 0.6 \
-      --steps 10 --seeds 8 --drop-h5 --out "$OUT/convergence" 2>&1 | grep -v -e '^Module' -e 'warning' | tail -30 | tee "$OUT/convergence.txt" ;;
+    # the 8-seed study of long records against the 1-step subcycled reference (the per-stage reference batch
+    # takes ~380 s per simulated second on an H100; REF=stage for it)
+    timeout ${T:-580} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-3} --block 1 \
+      --steps 10 --seeds 8 --reference ${REF:-subcycle1} --drop-h5 --out "$OUT/convergence" 2>&1 \
+      | grep -v -e '^Module' -e 'warning' | tail -30 | tee "$OUT/convergence.txt" ;;
   esac
 done
