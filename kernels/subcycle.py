@@ -40,7 +40,7 @@ INTERVAL_COLUMNS = 7
 MAX_CELL_PARTICLES = 48
 #: most contact items per cell: pairs of cell mates within the skin (each pair once) and particle-plane
 #: candidates within the skin
-ITEM_CAPACITY = 384
+ITEM_CAPACITY = 352
 #: most threads per block (the kernel's launch bound)
 MAX_BLOCK = 512
 #: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written

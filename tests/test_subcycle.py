@@ -184,3 +184,47 @@ def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
         assert np.array_equal(out[0], out[1])
     else:
         assert np.max(np.abs(out[0] - out[1])) < 1e-9
+
+
+def _static_shared_bytes(cubin: bytes) -> int:
+    """Static shared memory [B] of the kernels of a CUDA cubin: the sizes of its ``.nv.shared.*`` ELF sections."""
+    import struct
+
+    assert cubin[:4] == b"\x7fELF" and cubin[4] == 2  # ELF64
+    shoff = struct.unpack_from("<Q", cubin, 0x28)[0]
+    shentsize, shnum, shstrndx = struct.unpack_from("<HHH", cubin, 0x3A)
+    sections = [struct.unpack_from("<IIQQQQIIQQ", cubin, shoff + i * shentsize) for i in range(shnum)]
+    names = sections[shstrndx][4]
+    total = 0
+    for sec in sections:
+        start = names + sec[0]
+        if cubin[start:cubin.index(b"\0", start)].startswith(b".nv.shared."):
+            total += sec[5]
+    return total
+
+
+@pytest.mark.parametrize("max_threads,min_blocks,precision",
+                         [(32, 1, "float64"), (128, 4, "float64"), (256, 1, "float64"), (512, 1, "float64"),
+                          (512, 1, "float32")])
+def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_threads, min_blocks, precision):
+    """The CUDA kernel keeps the cell state, the contact items and the tile scratch in static shared memory,
+    which a block may hold at most 48 KiB of: compiled for sm_90 by NVRTC here (no GPU needed) at the largest
+    block of each launch bound the solver picks, its ``.nv.shared`` sections must fit, or every CUDA launch would
+    fail (measured: 45,296-46,928 B)."""
+    import warp as wp
+
+    from warpdamp.kernels.subcycle import subcycle_particles_kernel
+
+    kernel = subcycle_particles_kernel(max_threads, min_blocks, precision)
+    saved = kernel.module.options.get("block_dim")
+    kernel.module.options["block_dim"] = max_threads
+    try:
+        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path), use_ptx=False)
+    except Exception as exc:  # a Warp build without NVRTC
+        pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
+    finally:
+        kernel.module.options["block_dim"] = saved
+    cubins = list(tmp_path.glob("*.cubin"))
+    assert len(cubins) == 1
+    shared = _static_shared_bytes(cubins[0].read_bytes())
+    assert 20_000 < shared <= 48 * 1024
