@@ -137,7 +137,7 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
         SolverSubcycle(model, contact_precision="half")
 
 
-@pytest.mark.parametrize("lanes", [4, 16])
+@pytest.mark.parametrize("lanes", [4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes):
     """The CUDA path of the subcycled kernel (lane groups per particle, contact lists by ballots, warp
     shuffle sums, shared cell state, block barriers), run on the CPU as blocks of cooperative fibers
