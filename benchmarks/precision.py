@@ -113,7 +113,7 @@ def eval_particle_forces_reversed(
     for kk in range(count):
         j = start + count - 1 - kk
         if j != i:
-            fc, tc, pn, pf, u = contact.pair_contact(
+            fc, tc, _tj, pn, pf, u = contact.pair_contact(
                 particle_q_in[i], particle_qd_in[i], particle_w_in[i], particle_radius[i], particle_mass[i],
                 particle_q_in[j], particle_qd_in[j], particle_w_in[j], particle_radius[j], particle_mass[j],
                 case_contact[case, 0], case_contact[case, 2], case_contact[case, 4], friction_rate)

@@ -59,7 +59,7 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
-def pair_contact_ij(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
                  kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
     """Contact of particle i with particle j (paper Eqs. 6, 16-18, 20-23): force [N] on i (j gets its
@@ -88,16 +88,6 @@ def pair_contact_ij(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
     pn = _HALF * (fn - kn * delta * wp.sqrt(delta)) * delta_dot
     pf = -_HALF * wp.dot(ft, v_t)
     return fc, wp.cross(ai * n, fc), wp.cross(aj * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
-
-
-@wp.func
-def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
-                 pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
-                 kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
-    """:func:`pair_contact_ij` without the torque on j: force [N] and torque [N m] on i, i's half of the
-    pair's dissipated powers [W] and elastic energy [J]."""
-    fc, ti, tj, pn, pf, u = pair_contact_ij(pi, vi, wi, ri, mi, pj, vj, wj, rj, mj, kn_factor, alpha, mu, rate)
-    return fc, ti, pn, pf, u
 
 
 @wp.func
@@ -200,7 +190,7 @@ def particle_forces_kernel(law):
         for k in range(cell_particle_count[c]):
             j = start + k
             if j != i:
-                fc, tc, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
+                fc, tc, _tj, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, particle_q_in[j], particle_qd_in[j],
                                                  particle_w_in[j], particle_radius[j], particle_mass[j],
                                                  case_contact[case, 0], case_contact[case, 2], case_contact[case, 4],
                                                  friction_rate)

@@ -90,7 +90,7 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
-def pair_contact_ij(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
                  kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
     """:func:`warpdamp.kernels.contact.pair_contact` with the contact law in float32 (separation,
@@ -125,16 +125,6 @@ def pair_contact_ij(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
     pf = -_HALF * wp.dot(ft, v_t)
     return (to_f64(fc), to_f64(wp.cross(ai * n, fc)), to_f64(wp.cross(aj * n, fc)), wp.float64(pn), wp.float64(pf),
             wp.float64(_HALF * elastic_energy(delta, kn)))
-
-
-@wp.func
-def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
-                 pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
-                 kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
-    """:func:`pair_contact_ij` without the torque on j: force [N] and torque [N m] on i, i's half of the
-    pair's dissipated powers [W] and elastic energy [J]."""
-    fc, ti, tj, pn, pf, u = pair_contact_ij(pi, vi, wi, ri, mi, pj, vj, wj, rj, mj, kn_factor, alpha, mu, rate)
-    return fc, ti, pn, pf, u
 
 
 @wp.func

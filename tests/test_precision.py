@@ -44,10 +44,10 @@ def pair_both(p: wp.array2d[wp.vec3d], r: wp.array2d[wp.float64], m: wp.array2d[
     k = wp.tid()
     for prec in range(2):
         if prec == 0:
-            f, t, pn, pf, u = c64.pair_contact(p[k, 0], p[k, 1], p[k, 2], r[k, 0], m[k, 0], p[k, 3], p[k, 4], p[k, 5],
+            f, t, _tj, pn, pf, u = c64.pair_contact(p[k, 0], p[k, 1], p[k, 2], r[k, 0], m[k, 0], p[k, 3], p[k, 4], p[k, 5],
                                                r[k, 1], m[k, 1], kn_factor, alpha, mu, rate)
         else:
-            f, t, pn, pf, u = c32.pair_contact(p[k, 0], p[k, 1], p[k, 2], r[k, 0], m[k, 0], p[k, 3], p[k, 4], p[k, 5],
+            f, t, _tj, pn, pf, u = c32.pair_contact(p[k, 0], p[k, 1], p[k, 2], r[k, 0], m[k, 0], p[k, 3], p[k, 4], p[k, 5],
                                                r[k, 1], m[k, 1], kn_factor, alpha, mu, rate)
         row = wp.vector(f[0], f[1], f[2], t[0], t[1], t[2], pn, pf, u, length=9, dtype=wp.float64)
         for c in range(9):
