@@ -54,7 +54,10 @@ _STRIDE = wp.constant(STRIDE)
 _ITEM_STRIDE = wp.constant(ITEM_STRIDE)
 _ITEM_CAP = wp.constant(ITEM_CAPACITY)
 _ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
-#: shared ints: item codes (particle * 128 + candidate: pairs with the lower index first, then planes),
+#: candidates a particle may have (cell mates plus planes): the item code's radix
+MAX_CANDIDATES = 128
+_CODE = wp.constant(MAX_CANDIDATES)
+#: shared ints: item codes (particle * MAX_CANDIDATES + candidate: pairs with the lower index first, then planes),
 #: then per particle its incoming pair items (those where it is the second particle), then per particle its
 #: packed counts (own pairs + 2048 incoming pairs + 2048^2 planes), its packed first own and incoming
 #: entries (own + 2048 incoming), its first plane item
@@ -247,7 +250,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     law = contact if contact_precision == "float64" else contact_f32
-    pair_contact_ij = law.pair_contact_ij
+    pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
 
@@ -410,7 +413,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             elif kind == 2:
                                 slot = wall0 + run_w + _popc_below(bits_w, sub)
                             if slot < _ITEM_CAP:
-                                _shared_i32(base + slot, p * 128 + k, 1)
+                                _shared_i32(base + slot, p * _CODE + k, 1)
                             run_o = run_o + _popc_below(bits_o, 32)
                             run_i = run_i + _popc_below(bits_i, 32)
                             run_w = run_w + _popc_below(bits_w, 32)
@@ -418,13 +421,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # pass 3: each incoming entry (p, k < p) becomes the index of the item (k, p)
                     for e in range(local, wp.min(n_pairs, _ITEM_CAP), wp.block_dim()):
                         code = _shared_i32(_IN_BASE + e, 0, 0)
-                        p = code / 128
-                        k = code - p * 128
+                        p = code / _CODE
+                        k = code - p * _CODE
                         o = _shared_i32(_OFF_BASE + k, 0, 0) % _P1
                         o1 = wp.min(o + _shared_i32(_NP_BASE + k, 0, 0) % _P1, _ITEM_CAP)
                         found = wp.int32(-1)
                         for it in range(o, o1):
-                            if _shared_i32(it, 0, 0) == k * 128 + p:
+                            if _shared_i32(it, 0, 0) == k * _CODE + p:
                                 found = it
                         _shared_i32(_IN_BASE + e, found, 1)
                     block_sync()
@@ -451,8 +454,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # both particles' torques, or a plane's force and torque on its particle
                     for it in range(local, n_items, wp.block_dim()):
                         code = _shared_i32(it, 0, 0)
-                        p = code / 128
-                        k = code - p * 128
+                        p = code / _CODE
+                        k = code - p * _CODE
                         bp = p * _STRIDE
                         pi = _sh_vec(bp + rd)
                         vi = _sh_vec(bp + rd + 3)
@@ -464,7 +467,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         tk = zv
                         if k < count:
                             bk = k * _STRIDE
-                            fc, tc, tk, pn, pf, u = pair_contact_ij(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                            fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
                                                                     _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
                                                                     _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
                                                                     friction_rate)

@@ -235,6 +235,7 @@ class SolverSubcycle:
             INTERVAL_COLUMNS,
             ITEM_CAPACITY,
             MAX_BLOCK,
+            MAX_CANDIDATES,
             MAX_CELL_PARTICLES,
             subcycle_particles_kernel,
         )
@@ -248,7 +249,7 @@ class SolverSubcycle:
         counts = model.host["cell_particle_count"]
         max_count = int(counts.max()) if len(counts) else 0
         n_planes = int(model.host["shape"].n_planes)
-        if max_count > MAX_CELL_PARTICLES or max_count + n_planes > 128:
+        if max_count > MAX_CELL_PARTICLES or max_count + n_planes > MAX_CANDIDATES:
             raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
                              f"{ITEM_CAPACITY} contact candidates); this model has {max_count} in a cell "
                              "and needs the per-stage coupling (run.coupling = \"stage\")")
