@@ -214,8 +214,9 @@ class SolverSubcycle:
     Args:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
-        lanes: threads per particle on CUDA, a power of two up to 32 (default: 8, as many as the longest
-            contact list of a settled bed, for up to 160 cells; else 4); 1 on the CPU
+        lanes: threads per particle on CUDA, a power of two up to 32, which test its contact candidates at a
+            list rebuild and set the block size, ``lanes`` threads per particle (default: 8 for up to 160
+            cells, else 4); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
         skin: contact-list skin [m] (default: a tenth of the smallest particle radius); a particle faster
             than ``skin / (4 list_steps dt)`` makes :meth:`check` raise
@@ -233,7 +234,6 @@ class SolverSubcycle:
                  list_steps: int | None = None):
         from .kernels.subcycle import (
             INTERVAL_COLUMNS,
-            ITEM_CAPACITY,
             MAX_BLOCK,
             MAX_CANDIDATES,
             MAX_CELL_PARTICLES,
@@ -251,7 +251,8 @@ class SolverSubcycle:
         n_planes = int(model.host["shape"].n_planes)
         if max_count > MAX_CELL_PARTICLES or max_count + n_planes > MAX_CANDIDATES:
             raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
-                             f"{ITEM_CAPACITY} contact candidates); this model has {max_count} in a cell "
+                             f"{MAX_CANDIDATES} cell mates and planes per particle); this model has {max_count} in "
+                             "a cell "
                              "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
@@ -271,10 +272,8 @@ class SolverSubcycle:
             sms = model.device.sm_count if cuda else 0
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
-        if contact_precision not in ("float64", "float32"):
-            raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
-        self.contact_precision = contact_precision
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision)
+        self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
         self.skin = float(skin) if skin is not None else 0.1 * r_min
