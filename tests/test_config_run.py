@@ -156,3 +156,32 @@ def test_a_driven_bed_that_rearranges_from_a_settled_start_does_not_warn(device,
     assert out["random"][0] > 0.1 * r > out["none"][0]
     assert out["random"][1] < SETTLED_VERTICAL_SPEED
     assert out["random"][2] == [] and out["none"][2] == []
+
+
+def test_contact_list_failure_stops_the_record_and_keeps_the_valid_part(device, tmp_path, monkeypatch):
+    """A subcycled run whose contact lists fail in a record block stops there: the file keeps the samples
+    of the blocks before it, is marked interrupted and says where the lists failed."""
+    import h5py
+
+    from warpdamp.solver import SolverSubcycle
+
+    calls = {}
+
+    def failing_check(self):  # the settle's solver checks once; the record's fails at its second block
+        calls[id(self)] = calls.get(id(self), 0) + 1
+        if calls[id(self)] == 2:
+            raise RuntimeError("subcycled coupling: lists overflowed, the record after that point is not valid")
+
+    monkeypatch.setattr(SolverSubcycle, "check", failing_check)
+    cfg = {"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 4},
+           "run": {"duration": 0.003, "settle_time": 0.001, "coupling": "subcycle", "record_rate": 20000.0,
+                   "device": device},
+           "output": {"snapshots": [0.001, 0.002]}}
+    out = tmp_path / "bad.h5"
+    with pytest.raises(warpdamp.WarpdampError, match=r"between t = 0.001 s and 0.002 s"):
+        warpdamp.run(warpdamp.load_config(cfg), str(out), progress=False)
+    with h5py.File(out) as f:
+        t = f["record/time"][:]
+        assert t[-1] == pytest.approx(0.001) and len(t) == 21  # t = 0 and the first block's 20 samples
+        assert f.attrs["status"].startswith("interrupted")
+        assert "not valid" in f.attrs["warning_contact_lists"]

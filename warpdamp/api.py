@@ -353,14 +353,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
-        if hasattr(solver, "check"):
-            try:
-                solver.check()
-            except RuntimeError as exc:  # the record is kept, marked
-                import sys
-
-                print(f"warpdamp: warning: {exc}", file=sys.stderr)
-                writer.f.attrs["warning_contact_lists"] = str(exc)
         _write_acquisition(writer, model, c, psi_s)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt:
@@ -494,6 +486,7 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
         # blocks of up to `chunk` samples (one CUDA graph each), ending at the snapshot times
         n = min(chunk, n_samples - k, min((r for r in snap_rows if r > k), default=n_samples) - k)
         record_block(solver, state, buf, n, every)
+        _check_block(writer, solver, (k * every * model.dt, (k + n) * every * model.dt))
         k += n
         if k in snap_rows:
             q, qd, w = particle_state_numpy(state, model.n_particles)
@@ -506,6 +499,21 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
         _flush(writer, model, buf, n, done, every, psi_s)
         done += n
         bar.update(settle_offset + k * every * model.dt, phase="record")
+
+
+def _check_block(writer, solver, window):
+    """After each record block, before it is written: a subcycled solver whose contact lists failed in it
+    (:meth:`SolverSubcycle.check`) stops the run at once. The record keeps the samples before the block,
+    which are valid; the file says why it ends there (attribute ``warning_contact_lists``)."""
+    if not hasattr(solver, "check"):
+        return
+    try:
+        solver.check()  # one 8-byte device-to-host copy per block
+    except RuntimeError as exc:
+        msg = (f"{exc}. It happened between t = {window[0]:.6g} s and {window[1]:.6g} s of the record; "
+               f"the file keeps the valid record before t = {window[0]:.6g} s")
+        writer.f.attrs["warning_contact_lists"] = msg
+        raise WarpdampError(msg) from None
 
 
 def _flush(writer, model, buf, rows, done, every, psi_s):
