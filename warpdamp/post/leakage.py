@@ -32,6 +32,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .modal_params import half_power_crossings
+
 _POWERS = {"receptance": 0, "mobility": 1, "accelerance": 2}
 
 
@@ -154,17 +156,9 @@ def _estimate_mode(f, H, f_guess, search=0.1):
     df = f[1] - f[0]
     f_peak = f[k] + delta * df
     peak = y0 - 0.25 * (ym - yp) * delta
-    level = peak / np.sqrt(2.0)
-    i = k
-    while i > 0 and a[i] >= level:
-        i -= 1
-    j = k
-    while j < len(a) - 1 and a[j] >= level:
-        j += 1
-    if a[i] >= level or a[j] >= level:
+    f1, f2 = half_power_crossings(f, a, k, peak / np.sqrt(2.0), 0, len(a) - 1)
+    if not (np.isfinite(f1) and np.isfinite(f2)):
         raise ValueError(f"half-power points of the mode near {f_guess} Hz are outside the range")
-    f1 = f[i] + (level - a[i]) / (a[i + 1] - a[i]) * df
-    f2 = f[j - 1] + (a[j - 1] - level) / (a[j - 1] - a[j]) * df
     return f_peak, peak, (f2 - f1) / (2.0 * f_peak)
 
 

@@ -85,8 +85,15 @@ def half_power(f, H, band):
         raise ValueError(f"band {band} Hz holds fewer than 3 lines")
     p = sel[np.argmax(mag[sel])]
     peak = mag[p]
-    level = peak / np.sqrt(2.0)
-    lo, hi = sel[0], sel[-1]
+    f1, f2 = half_power_crossings(f, mag, p, peak / np.sqrt(2.0), sel[0], sel[-1])
+    df = f[1] - f[0]
+    zeta = (f2 - f1) / (2.0 * f[p])
+    return float(f[p]), float(peak), float(zeta), float((f2 - f1) / df), float(f1), float(f2)
+
+
+def half_power_crossings(f, mag, p, level, lo, hi):
+    """Frequencies [Hz] where ``mag`` falls below ``level`` on either side of line ``p``, searching lines
+    ``lo .. hi`` and interpolating linearly between lines; NaN where it does not fall below within them."""
     f1 = f2 = np.nan
     k = p
     while k > lo and mag[k] >= level:
@@ -98,9 +105,7 @@ def half_power(f, H, band):
         k += 1
     if mag[k] < level:
         f2 = f[k - 1] + (mag[k - 1] - level) / (mag[k - 1] - mag[k]) * (f[k] - f[k - 1])
-    df = f[1] - f[0]
-    zeta = (f2 - f1) / (2.0 * f[p])
-    return float(f[p]), float(peak), float(zeta), float((f2 - f1) / df), float(f1), float(f2)
+    return f1, f2
 
 
 def window_autocorrelation(window, nperseg: int) -> np.ndarray:
