@@ -67,6 +67,12 @@ for what in "${@:-all}"; do
       "$repo/tests/test_kernels_bruteforce.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;
   esac
   case $what in
+  profile)
+    # where the subcycled kernel's time goes (benchmarks/profile_subcycle.py), on a deposited and a stirred bed
+    timeout ${T:-300} python3 "$repo/benchmarks/profile_subcycle.py" --device cuda:0 --balls 28 --json "$OUT/profile.jsonl" \
+      2>&1 | grep -v -e '^Module' -e 'warning' | tee "$OUT/profile.txt" ;;
+  esac
+  case $what in
   quicktests)
     timeout 200 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;

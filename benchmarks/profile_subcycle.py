@@ -1,0 +1,137 @@
+"""Where the subcycled kernel's time goes: the particle kernel alone (no beam update), timed as one CUDA
+graph of repeated launches from the same particle state, against the contact items it has and the knobs that
+change them; prints one line per variant.
+
+    python benchmarks/profile_subcycle.py --device cuda:0 --balls 28
+    python benchmarks/profile_subcycle.py --device cpu --balls 6 --settle 0.002 --drive 0.001 --launches 2
+
+States: ``deposited`` (the benchmark's 1 ms settle after the random deposition) and ``stirred`` (``--settle``
+under gravity, then ``--drive`` of the random drive through the subcycled coupling, as a record sees it).
+Variants: list rebuild every 5 (default), 10 or 1 steps; skins of r/10 (default), r/1000 (about the closed
+contacts only) and r/4; the float32 law; zero steps (the launch's fixed cost: load, tile sums, store).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def items(model, state, skin):
+    """Mean per cell of (pair candidates within ``skin``, closed pairs); pairs do not depend on the cell frame."""
+    q = state.particle_q.numpy()
+    h = model.host
+    r = h["particle_radius"]
+    pairs, closed = [], []
+    for s, n in zip(h["cell_particle_start"], h["cell_particle_count"]):
+        x, rr = q[s:s + n], r[s:s + n]
+        d = np.linalg.norm(x[:, None] - x[None], axis=2)
+        reach = rr[:, None] + rr[None]
+        pairs.append(np.sum(np.triu(d < reach + skin, 1)))
+        closed.append(np.sum(np.triu(d < reach, 1)))
+    return float(np.mean(pairs)), float(np.max(pairs)), float(np.mean(closed))
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--device", default="cuda:0")
+    p.add_argument("--balls", type=int, default=28)
+    p.add_argument("--settle", type=float, default=0.05, help="settle of the stirred state [s]")
+    p.add_argument("--drive", type=float, default=0.05, help="drive of the stirred state [s]")
+    p.add_argument("--launches", type=int, default=50, help="particle launches (of 10 steps) per timing")
+    p.add_argument("--lanes", type=int)
+    p.add_argument("--json")
+    a = p.parse_args(argv)
+
+    import warp as wp
+
+    import warpdamp
+    from warpdamp.api import build, settle as settle_fn, static_equilibrium
+    from warpdamp.solver import SolverRK4, SolverSubcycle
+
+    wp.config.quiet = True
+    wp.init()
+    dev = wp.get_device(a.device)
+    rows = []
+    for name, settle_s, drive_s in (("deposited", 0.001, 0.0), ("stirred", a.settle, a.drive)):
+        cfg = warpdamp.load_config({"particles": {"per_cell": a.balls},
+                                    "run": {"device": a.device, "duration": 0.01, "settle_time": settle_s}})
+        model, _, _ = build(cfg, a.device)
+        state = model.state()
+        settle_fn(model, state, SolverRK4(model, use_graph=False), settle_s)
+        static_equilibrium(model, state, SolverRK4(model, use_graph=False))
+        r = float(np.min(model.host["particle_radius"]))
+        base = SolverSubcycle(model, 10, lanes=a.lanes)
+        if drive_s > 0:
+            base.step(state, int(round(drive_s / model.dt / 10)) * 10)
+        base.initialize(state)
+        # the state every variant starts from, and the cell polynomials of the interval it times
+        q0, qd0, w0 = (x.numpy().copy() for x in (state.particle_q, state.particle_qd, state.particle_w))
+        coef = base.cell_coef.numpy().copy()
+        n_pairs, max_pairs, n_closed = items(model, state, 0.1 * r)
+        for label, kw, n_sub in (("default", {}, 10), ("lists every 10 steps", {"list_steps": 10}, 10),
+                                 ("lists every step", {"list_steps": 1}, 10), ("skin r/1000", {"skin": 1e-3 * r}, 10),
+                                 ("skin r/4", {"skin": 0.25 * r}, 10), ("float32 law", {"contact_precision": "float32"}, 10),
+                                 ("zero steps", {}, 0)):
+            s = SolverSubcycle(model, 10, lanes=a.lanes, **kw)
+            s.cell_coef.assign(coef)
+
+            def reset():
+                state.particle_q.assign(q0)
+                state.particle_qd.assign(qd0)
+                state.particle_w.assign(w0)
+
+            reset()
+            s._particles(state, n_sub)  # load the kernel
+            wp.synchronize_device(dev)
+            if dev.is_cuda:
+                with wp.ScopedCapture(device=dev) as cap:
+                    for _ in range(a.launches):
+                        s._particles(state, n_sub)
+            reset()
+            wp.synchronize_device(dev)
+            t0 = time.perf_counter()
+            if dev.is_cuda:
+                wp.capture_launch(cap.graph)
+            else:
+                for _ in range(a.launches):
+                    s._particles(state, n_sub)
+            wp.synchronize_device(dev)
+            wall = time.perf_counter() - t0
+            per_launch = wall / a.launches * 1e6
+            row = {"device": dev.name if dev.is_cuda else "cpu", "warp": wp.__version__, "state": name,
+                   "variant": label, "balls": a.balls, "lanes": s.lanes, "block_dim": s.block_dim,
+                   "us_per_launch": per_launch, "us_per_step": per_launch / max(n_sub, 1),
+                   "pairs_in_skin_mean": n_pairs, "pairs_in_skin_max": max_pairs, "closed_pairs_mean": n_closed,
+                   "items_pairs_at_this_skin": items(model, state, s.skin)[0] if kw.get("skin") else n_pairs}
+            rows.append(row)
+            print(f"{name:9s} {label:22s} lanes {s.lanes:2d} block {s.block_dim:3d}: {per_launch:9.2f} us per launch "
+                  f"({row['us_per_step']:.2f} us per step); pairs in skin {row['items_pairs_at_this_skin']:.1f} "
+                  f"(r/10: {n_pairs:.1f}, max {max_pairs:.0f}), closed {n_closed:.1f}", flush=True)
+        # the whole interval (particles, modal update, ledger, predictor) as the record runs it
+        reset()
+        base.initialize(state)
+        base.step(state, 10 * a.launches)
+        reset()
+        base.initialize(state)
+        wp.synchronize_device(dev)
+        t0 = time.perf_counter()
+        base.step(state, 10 * a.launches)
+        wp.synchronize_device(dev)
+        wall = time.perf_counter() - t0
+        print(f"{name:9s} {'whole interval':22s} lanes {base.lanes:2d}: {wall / a.launches * 1e6:9.2f} us per interval "
+              f"({wall / a.launches / 10 * 1e6:.2f} us per step)", flush=True)
+        rows.append({"state": name, "variant": "whole interval", "us_per_step": wall / a.launches / 10 * 1e6})
+    if a.json:
+        with open(a.json, "a") as f:
+            for row in rows:
+                f.write(json.dumps(row) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
