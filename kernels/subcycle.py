@@ -54,6 +54,9 @@ _STRIDE = wp.constant(STRIDE)
 _ITEM_STRIDE = wp.constant(ITEM_STRIDE)
 _ITEM_CAP = wp.constant(ITEM_CAPACITY)
 _ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
+#: doubles of the cell tilt's cos and sin at the 4 stages of a step, two steps (by parity), after the items
+TRIG_DOUBLES = 16
+_TRIG_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE)
 #: candidates a particle may have (cell mates plus planes): the item code's radix
 MAX_CANDIDATES = 128
 _CODE = wp.constant(MAX_CANDIDATES)
@@ -86,9 +89,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
+__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE + TRIG_DOUBLES}];
 #else
-static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
+static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE + TRIG_DOUBLES}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -231,6 +234,22 @@ def _kind_ballots(kind: wp.int32, lanes: wp.int32):
 
 
 @wp.func
+def _tilt_table(step: wp.int32, local: wp.int32, cth: wp.float64, cthd: wp.float64, cthdd: wp.float64,
+                dt: wp.float64):
+    """The cos and sin of the cell tilt at the 4 stages of ``step`` into the shared table (slot ``step % 2``),
+    one stage each by the block's last 4 threads (those least likely to hold a particle; the CPU's one
+    thread does all four). Readers must wait for a barrier."""
+    half = wp.float64(0.5)
+    for s in range(4):
+        if local == wp.max(wp.block_dim() - 4 + s, 0):
+            tau = (wp.float64(step) + stage_c(s)) * dt
+            th = cth + (cthd + half * cthdd * tau) * tau
+            t = _TRIG_BASE + (step % 2) * 8 + 2 * s
+            _shared_f64(t, wp.cos(th), 1)
+            _shared_f64(t + 1, wp.sin(th), 1)
+
+
+@wp.func
 def stage_c(s: wp.int32):
     """RK4 stage times as fractions of dt: (0, 1/2, 1/2, 1)."""
     if s == 0:
@@ -342,6 +361,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _shared_f64(bp + 36, particle_radius[i], 1)
                     _shared_f64(bp + 37, particle_mass[i], 1)
                     _shared_f64(bp + 38, particle_inv_inertia[i], 1)
+            _tilt_table(0, local, cth, cthd, cthdd, dt)
             block_sync()
             i_fz = zero
             i_mx = zero
@@ -351,6 +371,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             i_pz = zero
             i_pm = zero
             n_items = wp.int32(0)
+            n_pairs = wp.int32(0)
+            wall_base = wp.int32(0)
             for step in range(n_sub):
                 # contact items from the state at the start of every list_steps-th step: for every
                 # particle its cell mates and planes within the skin, all pair items of the cell first
@@ -359,9 +381,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 if step % list_steps == 0:
                     tau0 = wp.float64(step) * dt
                     w0 = cw + (cwd + half * cwdd * tau0) * tau0
-                    th0 = cth + (cthd + half * cthdd * tau0) * tau0
-                    cs0 = wp.cos(th0)
-                    sn0 = wp.sin(th0)
+                    # the tilt at the step start is that of its first stage (the same tau)
+                    cs0 = _sh(_TRIG_BASE + (step % 2) * 8)
+                    sn0 = _sh(_TRIG_BASE + (step % 2) * 8 + 1)
                     # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
                     # below it) and planes, packed
                     for p in range(g, p_end, groups):
@@ -380,7 +402,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     for j in range(count):
                         total = total + _shared_i32(_NP_BASE + j, 0, 0)
                     n_pairs = total % _P1
-                    n_items = n_pairs + total / _P2
+                    # the plane items start at a warp boundary, so that no warp runs both contact laws
+                    wall_base = n_pairs
+                    if wp.block_dim() > 1:
+                        wall_base = ((n_pairs + 31) / 32) * 32
+                    n_items = wall_base + total / _P2
                     if n_items > _ITEM_CAP:
                         if local == 0:
                             wp.atomic_add(flag_out, 1, 1)
@@ -392,7 +418,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 before = before + _shared_i32(_NP_BASE + j, 0, 0)
                         own0 = before % _P1
                         in0 = (before / _P1) % _P1
-                        wall0 = n_pairs + before / _P2
+                        wall0 = wall_base + before / _P2
                         if p < count and sub == 0:
                             _shared_i32(_OFF_BASE + p, own0 + _P1 * in0, 1)
                             _shared_i32(_OFFW_BASE + p, wall0, 1)
@@ -435,15 +461,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     tau = (wp.float64(step) + stage_c(s)) * dt
                     w = cw + (cwd + half * cwdd * tau) * tau
                     wd = cwd + cwdd * tau
-                    th = cth + (cthd + half * cthdd * tau) * tau
                     thd = cthd + cthdd * tau
-                    # the cell's rotation: once per stage where one thread evaluates every item (the CPU),
-                    # else on the wall-item threads alone (FP64 cos and sin cost about as much as a contact)
-                    cs_1 = wp.float64(1.0)
-                    sn_1 = zero
-                    if wp.block_dim() == 1:
-                        cs_1 = wp.cos(th)
-                        sn_1 = wp.sin(th)
+                    # the cell's rotation, from the table made a step ahead (FP64 cos and sin cost about
+                    # as much as a contact: off the stage's chain)
+                    cs = _sh(_TRIG_BASE + (step % 2) * 8 + 2 * s)
+                    sn = _sh(_TRIG_BASE + (step % 2) * 8 + 2 * s + 1)
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1
@@ -453,6 +475,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # every thread evaluates whole contact items: a pair's force on its first particle and
                     # both particles' torques, or a plane's force and torque on its particle
                     for it in range(local, n_items, wp.block_dim()):
+                        if it >= n_pairs and it < wall_base:
+                            continue  # the padding before the plane items
                         code = _shared_i32(it, 0, 0)
                         p = code / _CODE
                         k = code - p * _CODE
@@ -477,11 +501,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             if last:
                                 i_u = i_u + (u + u)
                         else:
-                            cs = cs_1
-                            sn = sn_1
-                            if wp.block_dim() > 1:
-                                cs = wp.cos(th)
-                                sn = wp.sin(th)
                             kp = k - count
                             fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
                                                                         plane_offset[kp], w, cs, sn, wd, thd, kpw,
@@ -499,6 +518,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         _sh_set_vec(ib + 3, tc)
                         _sh_set_vec(ib + 6, tk)
                     block_sync()
+                    if s == 3 and step + 1 < n_sub:
+                        _tilt_table(step + 1, local, cth, cthd, cthdd, dt)
                     # every particle sums its items in candidate order (mates below it, mates above it,
                     # planes) and advances into the other state buffer
                     for p in range(local, count, wp.block_dim()):
