@@ -34,8 +34,12 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     wp.config.quiet = True
     wp.init()
     sweep = {"run.seed": list(range(1, cases + 1))} if cases > 1 else {}
+    # the drive is generated for the configured duration and is zero after it, so the duration covers the
+    # untimed first block, the pre-drive and the timed part: the timed part is driven
+    first_block = (block_rows or (1000 if coupling == "subcycle" else 50)) / record_rate
+    duration = first_block + pre_drive + sim_time + 0.01
     cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
-                                "run": {"device": device, "duration": max(sim_time, 0.001), "settle_time": settle,
+                                "run": {"device": device, "duration": duration, "settle_time": settle,
                                         "record_rate": record_rate, "cuda_graph": graph}})
     model, modal, infos = build(cfg, device)
     state = model.state()

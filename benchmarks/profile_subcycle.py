@@ -57,9 +57,11 @@ def main(argv=None):
     wp.init()
     dev = wp.get_device(a.device)
     rows = []
+    # the drive is generated for the configured duration and is zero after it: the duration covers the
+    # stirring and the timings
     for name, settle_s, drive_s in (("deposited", 0.001, 0.0), ("stirred", a.settle, a.drive)):
         cfg = warpdamp.load_config({"particles": {"per_cell": a.balls},
-                                    "run": {"device": a.device, "duration": 0.01, "settle_time": settle_s}})
+                                    "run": {"device": a.device, "duration": drive_s + 0.02, "settle_time": settle_s}})
         model, _, _ = build(cfg, a.device)
         state = model.state()
         settle_fn(model, state, SolverRK4(model, use_graph=False), settle_s)
