@@ -20,8 +20,8 @@ then every particle-plane candidate (from the next warp boundary). At every RK s
 whole items (a warp runs one contact law), then one thread per particle sums its items in candidate
 order and advances it; one barrier after each of the two phases. A particle faster than
 ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently, and a cell whose
-items overflow ``ITEM_CAPACITY`` raises another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in the
-order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
+items overflow ``ITEM_CAPACITY`` raises another. On the CPU the kernel runs one lane per block: the same
+code, the same contacts, summed in the order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
 cooperative CPU fibers (the tests do).
 """
 
