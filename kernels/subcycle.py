@@ -12,16 +12,16 @@ The beam is advanced once per coupling interval of ``n_sub`` particle steps:
    drive and the interval-mean cell loads, and the ledger terms of the interval.
 
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
-latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's
-particle state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group
-per particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer
-than ``skin``) by warp ballots and lay them out as the cell's contact items: every pair of cell mates once,
-then every particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates
-whole items (a warp runs one contact law), then one thread per particle sums its items in candidate
-order and advances it; one barrier after each of the two phases. A particle faster than
-``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently, and a cell whose
-items overflow ``ITEM_CAPACITY`` raises another. On the CPU the kernel runs one lane per block: the same
-code, the same contacts, summed in the order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
+latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's particle
+state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group per
+particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer than
+``skin``) by warp ballots and lay them out as the cell's contact items: every pair of cell mates once, then
+every particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates whole
+items (a warp runs one contact law), then one thread per particle sums its items in candidate order and
+advances it; one barrier after each of the two phases. A particle faster than ``skin / (4 list_steps dt)``
+raises a flag, so that no contact can be missed silently, and a cell whose items overflow ``ITEM_CAPACITY``
+raises another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in
+the order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
 cooperative CPU fibers (the tests do).
 """
 
