@@ -36,6 +36,7 @@ wp.set_module_options({"enable_backward": False, "max_unroll": 0})
 #: columns of a cell's interval integrals: int F_z dt [N s], int M_x dt [N m s], dissipated normal and
 #: friction energy [J], elastic energy at the interval end [J], int F_z w_d dt [J], int M_x theta_d dt [J]
 INTERVAL_COLUMNS = 7
+_interval_vec = wp.types.vector(length=INTERVAL_COLUMNS, dtype=wp.float64)
 #: most particles per cell that the shared-memory kernel holds
 MAX_CELL_PARTICLES = 48
 #: most contact items per cell: pairs of cell mates within the skin (each pair once) and particle-plane
@@ -592,21 +593,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_q[i] = _sh_vec(bp + 18)
                     stage_qd[i] = _sh_vec(bp + 21)
                     stage_w[i] = _sh_vec(bp + 24)
-            s_fz = wp.tile_sum(wp.tile(i_fz))
-            s_mx = wp.tile_sum(wp.tile(i_mx))
-            s_pn = wp.tile_sum(wp.tile(i_pn))
-            s_pf = wp.tile_sum(wp.tile(i_pf))
-            s_u = wp.tile_sum(wp.tile(i_u))
-            s_pz = wp.tile_sum(wp.tile(i_pz))
-            s_pm = wp.tile_sum(wp.tile(i_pm))
+            # the cell's interval integrals: one block reduction of the threads' 7 partial sums
+            part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
+            tot = wp.tile_sum(wp.tile(part, preserve_type=True))
             if local == 0:
-                cell_int_out[c, 0] = s_fz[0]
-                cell_int_out[c, 1] = s_mx[0]
-                cell_int_out[c, 2] = s_pn[0]
-                cell_int_out[c, 3] = s_pf[0]
-                cell_int_out[c, 4] = s_u[0]
-                cell_int_out[c, 5] = s_pz[0]
-                cell_int_out[c, 6] = s_pm[0]
+                r = tot[0]
+                for j in range(INTERVAL_COLUMNS):
+                    cell_int_out[c, j] = r[j]
             # the next launch reuses the shared buffers
             block_sync()
 
