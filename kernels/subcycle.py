@@ -292,6 +292,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             lanes: wp.int32,
             skin: wp.float64,
             list_steps: wp.int32,
+            eval_only: wp.int32,
             # State in:
             cell_coef_in: wp.array2d[wp.float64],
             # State (in place):
@@ -315,7 +316,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
             lists, rebuilt every ``list_steps`` steps, may then have missed a contact) and to ``flag_out[1]``
             for every rebuild with more than ``ITEM_CAPACITY`` items (contacts then dropped). Particle state
-            arrays are read at the start and written at the end.
+            arrays are read at the start and written at the end. With ``eval_only`` (and ``n_sub`` 1) it
+            advances nothing: it builds the items of the current state and writes that state's cell reaction
+            force [N], moment [N m] and contact elastic energy [J] into columns 0, 1 and 4 of
+            ``cell_int_out`` (the layout of ``State.cell_load``), for the recorder.
             """
             c, local = wp.tid()
             groups = wp.block_dim() / lanes
@@ -470,6 +474,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1
+                    if eval_only != 0:  # the loads of the state itself, unweighted
+                        bh = wp.float64(1.0)
+                        last = True
                     # the stage reads one state buffer and its owners write the next stage into the other
                     rd = (s % 2) * 9
                     wr = 9 - rd
@@ -519,6 +526,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         _sh_set_vec(ib + 3, tc)
                         _sh_set_vec(ib + 6, tk)
                     block_sync()
+                    if eval_only != 0:
+                        break
                     if s == 3 and step + 1 < n_sub:
                         _tilt_table(step + 1, local, cth, cthd, cthdd, dt)
                     # every particle sums its items in candidate order (mates below it, mates above it,
@@ -584,7 +593,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     block_sync()
             # write the cell back
             for p in range(g, count, groups):
-                if sub == 0:
+                if sub == 0 and eval_only == 0:
                     i = start + p
                     bp = p * _STRIDE
                     particle_q[i] = _sh_vec(bp + 18)
@@ -598,8 +607,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             tot = wp.tile_sum(wp.tile(part, preserve_type=True))
             if local == 0:
                 r = tot[0]
-                for j in range(INTERVAL_COLUMNS):
-                    cell_int_out[c, j] = r[j]
+                if eval_only != 0:  # the cell's reaction force, moment and contact elastic energy
+                    cell_int_out[c, 0] = r[0]
+                    cell_int_out[c, 1] = r[1]
+                    cell_int_out[c, 4] = r[4]
+                else:
+                    for j in range(INTERVAL_COLUMNS):
+                        cell_int_out[c, j] = r[j]
             # the next launch reuses the shared buffers
             block_sync()
 

@@ -228,3 +228,31 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     assert len(cubins) == 1
     shared = _static_shared_bytes(cubins[0].read_bytes())
     assert 20_000 < shared <= 48 * 1024
+
+
+@pytest.mark.parametrize("lanes", [None, 8])
+def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(lanes, device):
+    """The subcycled solver's evaluation for the recorder (one launch of its particle kernel over the contact
+    items of the state) against the per-stage brute-force evaluation of the same driven state: the cells'
+    reaction force, moment and contact elastic energy and the cell kinematics, equal to round-off; the state
+    itself unchanged. ``lanes=8`` runs the CUDA block algorithm (CPU fibers on the CPU)."""
+    import warp as wp
+
+    model, st = _settled(device=device)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = lanes is not None
+    try:
+        solver = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        solver.step(st, 500)  # 0.5 ms of drive: moving cells, the beds on their floors
+        before = {k: getattr(st, k).numpy().copy() for k in ("particle_q", "particle_qd", "particle_w", "modal_q")}
+        solver.evaluate(st)
+        fast = st.cell_load.numpy()[:, [0, 1, 4]].copy(), st.cell_kin.numpy().copy()
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    for k, v in before.items():
+        assert np.array_equal(getattr(st, k).numpy(), v), k
+    SolverRK4(model).evaluate(st)
+    ref = st.cell_load.numpy()[:, [0, 1, 4]], st.cell_kin.numpy()
+    assert np.all(np.abs(ref[0][:, 0]) > 0) and np.all(ref[0][:, 2] > 0)  # the beds touch their cells
+    assert np.max(np.abs(fast[0] - ref[0]) / np.max(np.abs(ref[0]), axis=0)) < 1e-9
+    assert np.array_equal(fast[1], ref[1])

@@ -313,10 +313,18 @@ class SolverSubcycle:
                                "use a larger skin or the per-stage coupling")
 
     def evaluate(self, state: State):
-        """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`)."""
+        """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`): once the cell
+        predictor holds this state (after :meth:`initialize` or an interval), the particle kernel evaluates
+        the contact items of the state in one launch and writes the cells' reaction force, moment and contact
+        elastic energy (``cell_load`` columns 0, 1, 4, which the recorder and :meth:`initialize` read);
+        before, the per-stage reference evaluation."""
         wp.copy(state.stage_mq, state.modal_q)
         wp.copy(state.stage_mqd, state.modal_qd)
-        self._reference.evaluate(state)
+        if id(state) not in self._ready or not self.model.n_particles:
+            self._reference.evaluate(state)
+            return
+        self._reference._kinematics(state, 0.0)
+        self._particles(state, 1, eval_only=True, out=state.cell_load)
 
     def initialize(self, state: State):
         """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
@@ -348,16 +356,16 @@ class SolverSubcycle:
         self._particles(state, 0)
         self._ready.add(id(state))
 
-    def _particles(self, state: State, n_sub: int):
+    def _particles(self, state: State, n_sub: int, eval_only: bool = False, out=None):
         m = self.model
         if m.n_particles:
             wp.launch(self._kernel, dim=(m.n_cells, self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
-                              wp.float64(self.skin), self.list_steps, self.cell_coef],
+                              wp.float64(self.skin), self.list_steps, int(eval_only), self.cell_coef],
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
-                               state.stage_w, self.cell_int, self.flag],
+                               state.stage_w, self.cell_int if out is None else out, self.flag],
                       block_dim=self.block_dim, device=m.device)
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
