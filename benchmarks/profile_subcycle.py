@@ -36,6 +36,25 @@ def items(model, state, skin):
     return float(np.mean(pairs)), float(np.max(pairs)), float(np.mean(closed))
 
 
+def _timed(dev, fn, n):
+    """Wall seconds of ``n`` calls of ``fn`` (its launches captured as one CUDA graph on the GPU)."""
+    import warp as wp
+
+    wp.synchronize_device(dev)
+    if dev.is_cuda:
+        with wp.ScopedCapture(device=dev) as cap:
+            for _ in range(n):
+                fn()
+    t0 = time.perf_counter()
+    if dev.is_cuda:
+        wp.capture_launch(cap.graph)
+    else:
+        for _ in range(n):
+            fn()
+    wp.synchronize_device(dev)
+    return time.perf_counter() - t0
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--device", default="cuda:0")
@@ -51,7 +70,7 @@ def main(argv=None):
 
     import warpdamp
     from warpdamp.api import build, settle as settle_fn, static_equilibrium
-    from warpdamp.solver import SolverRK4, SolverSubcycle
+    from warpdamp.solver import RecordBuffer, SolverRK4, SolverSubcycle
 
     wp.config.quiet = True
     wp.init()
@@ -86,24 +105,12 @@ def main(argv=None):
                 state.particle_q.assign(q0)
                 state.particle_qd.assign(qd0)
                 state.particle_w.assign(w0)
+                state.sync_stage()
 
             reset()
             s._particles(state, n_sub)  # load the kernel
-            wp.synchronize_device(dev)
-            if dev.is_cuda:
-                with wp.ScopedCapture(device=dev) as cap:
-                    for _ in range(a.launches):
-                        s._particles(state, n_sub)
             reset()
-            wp.synchronize_device(dev)
-            t0 = time.perf_counter()
-            if dev.is_cuda:
-                wp.capture_launch(cap.graph)
-            else:
-                for _ in range(a.launches):
-                    s._particles(state, n_sub)
-            wp.synchronize_device(dev)
-            wall = time.perf_counter() - t0
+            wall = _timed(dev, lambda: s._particles(state, n_sub), a.launches)
             per_launch = wall / a.launches * 1e6
             row = {"device": dev.name if dev.is_cuda else "cpu", "warp": wp.__version__, "state": name,
                    "variant": label, "balls": a.balls, "lanes": s.lanes, "block_dim": s.block_dim,
@@ -128,6 +135,16 @@ def main(argv=None):
         print(f"{name:9s} {'whole interval':22s} lanes {base.lanes:2d}: {wall / a.launches * 1e6:9.2f} us per interval "
               f"({wall / a.launches / 10 * 1e6:.2f} us per step)", flush=True)
         rows.append({"state": name, "variant": "whole interval", "us_per_step": wall / a.launches / 10 * 1e6})
+        # one recorder sample (the evaluation of the state's cell loads, then the sample kernel): the subcycled
+        # solver's own kernel against the per-stage chain
+        reset()
+        base.initialize(state)
+        buf = RecordBuffer(model, 1)
+        for label, solver in (("sample, subcycled", base), ("sample, per-stage", SolverRK4(model, use_graph=False))):
+            buf.sample(solver, state, 0)  # load the kernels
+            wall = _timed(dev, lambda: buf.sample(solver, state, 0), a.launches)
+            print(f"{name:9s} {label:22s}: {wall / a.launches * 1e6:9.2f} us per sample", flush=True)
+            rows.append({"state": name, "variant": label, "us_per_sample": wall / a.launches * 1e6})
     if a.json:
         with open(a.json, "a") as f:
             for row in rows:

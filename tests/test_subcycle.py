@@ -230,19 +230,19 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     assert 20_000 < shared <= 48 * 1024
 
 
-@pytest.mark.parametrize("lanes", [None, 8])
-def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(lanes, device):
-    """The subcycled solver's evaluation for the recorder (one launch of its particle kernel over the contact
-    items of the state) against the per-stage brute-force evaluation of the same driven state: the cells'
-    reaction force, moment and contact elastic energy and the cell kinematics, equal to round-off; the state
-    itself unchanged. ``lanes=8`` runs the CUDA block algorithm (CPU fibers on the CPU)."""
+def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(device):
+    """The subcycled solver's evaluation for the recorder with thread blocks (one launch of its particle
+    kernel over the contact items of the state; on the CPU the CUDA block algorithm on fibers) against the
+    per-stage brute-force evaluation of the same driven state: the cells' reaction force, moment and
+    contact elastic energy and the cell kinematics, equal to round-off; the state itself unchanged."""
     import warp as wp
 
     model, st = _settled(device=device)
     saved = wp.config.enable_cpu_blocks
-    wp.config.enable_cpu_blocks = lanes is not None
+    wp.config.enable_cpu_blocks = True
     try:
-        solver = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        solver = SolverSubcycle(model, n_sub=5, lanes=8)
+        assert solver.block_dim > 1
         solver.step(st, 500)  # 0.5 ms of drive: moving cells, the beds on their floors
         before = {k: getattr(st, k).numpy().copy() for k in ("particle_q", "particle_qd", "particle_w", "modal_q")}
         solver.evaluate(st)

@@ -313,14 +313,15 @@ class SolverSubcycle:
                                "use a larger skin or the per-stage coupling")
 
     def evaluate(self, state: State):
-        """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`): once the cell
-        predictor holds this state (after :meth:`initialize` or an interval), the particle kernel evaluates
-        the contact items of the state in one launch and writes the cells' reaction force, moment and contact
-        elastic energy (``cell_load`` columns 0, 1, 4, which the recorder and :meth:`initialize` read);
-        before, the per-stage reference evaluation."""
+        """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`). With thread
+        blocks (CUDA), once the cell predictor holds this state (after :meth:`initialize` or an interval),
+        the particle kernel evaluates the contact items of the state in one launch and writes the cells'
+        reaction force, moment and contact elastic energy (``cell_load`` columns 0, 1, 4, which the recorder
+        and :meth:`initialize` read); otherwise the per-stage reference evaluation, which on the one-thread
+        CPU block costs no more than the kernel's list rebuild (``benchmarks/profile_subcycle.py``)."""
         wp.copy(state.stage_mq, state.modal_q)
         wp.copy(state.stage_mqd, state.modal_qd)
-        if id(state) not in self._ready or not self.model.n_particles:
+        if self.block_dim == 1 or id(state) not in self._ready or not self.model.n_particles:
             self._reference.evaluate(state)
             return
         self._reference._kinematics(state, 0.0)
