@@ -139,8 +139,8 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
 
 @pytest.mark.parametrize("lanes", [4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes):
-    """The CUDA path of the subcycled kernel (lane groups per particle, contact lists by ballots, warp
-    shuffle sums, shared cell state, block barriers), run on the CPU as blocks of cooperative fibers
+    """The CUDA path of the subcycled kernel (lane groups per particle, contact items by ballots, one thread
+    per item and per particle, shared cell state, block barriers), run on the CPU as blocks of cooperative fibers
     (``wp.config.enable_cpu_blocks``, the intrinsics emulated by a block-wide exchange), against the
     one-lane kernel: the same contacts summed in another order, so equal to round-off."""
     import warp as wp

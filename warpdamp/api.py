@@ -401,9 +401,7 @@ def _settle_check(writer, model, qd_settled, settle_time: float, gravity: float)
     Writes ``/particles`` attributes ``settle_max_vertical_speed``, ``settle_max_speed`` (n_cases,) [m/s] and
     ``settled_vertical_speed`` [m/s] (the limit), each with ``units_<name>``, and ``warning_case_{k}`` on
     ``/``. Returns (largest vertical speed per case [m/s], largest speed per case [m/s], warning messages)."""
-    h = model.host
-    # a particle-free model holds empty (float) index arrays
-    case = np.asarray(h["cell_case"], dtype=np.int64)[np.asarray(h["particle_cell"], dtype=np.int64)]
+    case = _particle_case(model)
     vz, speed = np.abs(qd_settled[:, 2]), np.linalg.norm(qd_settled, axis=1)
     vz_max = [float(np.max(vz[case == k], initial=0.0)) for k in range(model.n_cases)]
     speed_max = [float(np.max(speed[case == k], initial=0.0)) for k in range(model.n_cases)]
@@ -446,8 +444,15 @@ def _max_sinking(writer, model, state) -> list:
     kin1 = state.cell_kin.numpy()[: model.n_cells, 0]
     pc = h["particle_cell"]
     sink = (z0 - kin0[pc]) - (z1 - kin1[pc])
-    case = h["cell_case"][pc]
+    case = _particle_case(model)
     return [float(np.max(sink[case == k])) if np.any(case == k) else 0.0 for k in range(model.n_cases)]
+
+
+def _particle_case(model) -> np.ndarray:
+    """The case of every particle, shape (n_particles,) (a particle-free model holds empty float index
+    arrays, hence the casts)."""
+    h = model.host
+    return np.asarray(h["cell_case"], dtype=np.int64)[np.asarray(h["particle_cell"], dtype=np.int64)]
 
 
 def _write_static(writer, model, modal, c, sensors_y):

@@ -252,8 +252,7 @@ class SolverSubcycle:
         if max_count > MAX_CELL_PARTICLES or max_count + n_planes > MAX_CANDIDATES:
             raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
                              f"{MAX_CANDIDATES} cell mates and planes per particle); this model has {max_count} in "
-                             "a cell "
-                             "and needs the per-stage coupling (run.coupling = \"stage\")")
+                             "a cell and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
         blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
