@@ -8,7 +8,9 @@ change them; prints one line per variant.
 States: ``deposited`` (the benchmark's 1 ms settle after the random deposition) and ``stirred`` (``--settle``
 under gravity, then ``--drive`` of the random drive through the subcycled coupling, as a record sees it).
 Variants: list rebuild every 5 (default), 10 or 1 steps; skins of r/10 (default), r/1000 (about the closed
-contacts only) and r/4; the float32 law; zero steps (the launch's fixed cost: load, tile sums, store).
+contacts only) and r/4; the float32 law; zero steps (the launch's fixed cost: load, tile sums, store); an
+empty kernel of the same grid (a graph node's own cost); on CUDA the phase clocks of a profiling build (thread
+0's cycles per phase of each block: load, list rebuilds, item evaluations, particle sums and advances, write-back).
 """
 
 from __future__ import annotations
@@ -34,6 +36,17 @@ def items(model, state, skin):
         pairs.append(np.sum(np.triu(d < reach + skin, 1)))
         closed.append(np.sum(np.triu(d < reach, 1)))
     return float(np.mean(pairs)), float(np.max(pairs)), float(np.mean(closed))
+
+
+def _empty_kernel():
+    import warp as wp
+
+    def empty(out: wp.array[wp.int32]):
+        c, t = wp.tid()
+        if c < 0:
+            out[0] = t
+
+    return wp.kernel(empty, module="unique")
 
 
 def _timed(dev, fn, n):
@@ -121,6 +134,44 @@ def main(argv=None):
             print(f"{name:9s} {label:22s} lanes {s.lanes:2d} block {s.block_dim:3d}: {per_launch:9.2f} us per launch "
                   f"({row['us_per_step']:.2f} us per step); pairs in skin {row['items_pairs_at_this_skin']:.1f} "
                   f"(r/10: {n_pairs:.1f}, max {max_pairs:.0f}), closed {n_closed:.1f}", flush=True)
+        # an empty kernel of the particle kernel's grid: what a graph node costs by itself
+        if name == "deposited":
+            empty = _empty_kernel()
+            out = wp.zeros(1, dtype=wp.int32, device=dev)
+
+            def launch_empty():
+                wp.launch(empty, dim=(model.n_cells, base.block_dim), inputs=[out], block_dim=base.block_dim, device=dev)
+
+            launch_empty()
+            wall = _timed(dev, launch_empty, a.launches)
+            print(f"{'':9s} {'empty kernel':22s} block {base.block_dim:3d}: {wall / a.launches * 1e6:9.2f} us per launch",
+                  flush=True)
+            rows.append({"state": "", "variant": "empty kernel", "us_per_launch": wall / a.launches * 1e6})
+        # the phase clocks: thread 0's cycles per phase of each block (the profiling build of the kernel)
+        if dev.is_cuda:
+            from warpdamp.kernels.subcycle import CLOCK_COLUMNS
+
+            s = SolverSubcycle(model, 10, lanes=a.lanes, phase_clocks=True)
+            s.cell_coef.assign(coef)
+            reset()
+            s._particles(state, 10)  # load the kernel
+            reset()
+            s.clock.zero_()
+            wall = _timed(dev, lambda: s._particles(state, 10), a.launches)
+            ck = s.clock.numpy()[: model.n_cells].astype(np.float64) / a.launches  # cycles per launch per cell
+            mean, worst = ck.mean(axis=0), ck.max(axis=0)
+            ghz = mean[CLOCK_COLUMNS - 1] / (wall / a.launches) * 1e-9  # cycles of the block over the launch's wall
+            names = ("load", "list rebuilds", "stage items", "stage sums+advance", "write+reduce", "total")
+            per = (1, 1, 40, 40, 1, 1)  # per launch, or per stage (10 steps x 4 stages)
+            print(f"{name:9s} phase clocks (10 steps per launch; {wall / a.launches * 1e6:.2f} us per launch; "
+                  f"block clock over launch wall {ghz:.3f} GHz):", flush=True)
+            for j, label in enumerate(names):
+                unit = "per stage" if per[j] > 1 else "per launch"
+                print(f"    {label:20s} {mean[j] / per[j]:10.0f} cycles {unit} (worst cell {worst[j] / per[j]:.0f})",
+                      flush=True)
+            rows.append({"state": name, "variant": "phase clocks", "us_per_launch": wall / a.launches * 1e6,
+                         "ghz_block_over_wall": ghz, **{f"cycles_{label}": float(mean[j]) for j, label in enumerate(names)},
+                         **{f"worst_{label}": float(worst[j]) for j, label in enumerate(names)}})
         # the whole interval (particles, modal update, ledger, predictor) as the record runs it
         reset()
         base.initialize(state)

@@ -172,6 +172,27 @@ def _popc_below(bits: wp.int32, n: wp.int32) -> wp.int32:
     ...
 
 
+_CLOCK = """
+#if defined(__CUDA_ARCH__)
+return (long long)clock64();
+#else
+return 0;
+#endif
+"""
+
+
+@wp.func_native(_CLOCK)
+def _clock() -> wp.int64:
+    """The SM's cycle counter on CUDA (0 on the CPU): for the phase clocks of profiling builds."""
+    ...
+
+
+#: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
+#: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
+#: advances of the stages, in the write-back and reduction, and in all
+CLOCK_COLUMNS = 6
+
+
 @wp.func
 def _sh_vec(idx: wp.int32):
     return wp.vec3d(_shared_f64(idx, wp.float64(0.0), 0), _shared_f64(idx + 1, wp.float64(0.0), 0),
@@ -260,13 +281,16 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
-def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64"):
+def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
+                              phase_clocks: bool = False):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
     law of :mod:`.contact_f32`, overlaps and relative velocities still in float64); one compiled variant
-    per choice, made on first use."""
-    key = (int(max_threads), int(min_blocks), str(contact_precision))
+    per choice, made on first use. ``phase_clocks`` builds a profiling variant that adds thread 0's cycles
+    per phase of each launch to its ``clock_out`` (see ``CLOCK_COLUMNS``); the others leave it untouched."""
+    key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks))
+    clocks = bool(phase_clocks)
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     law = contact if contact_precision == "float64" else contact_f32
@@ -305,6 +329,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             # Out:
             cell_int_out: wp.array2d[wp.float64],
             flag_out: wp.array[wp.int32],
+            clock_out: wp.array2d[wp.int64],
         ):
             """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
             threads: at a list rebuild particle ``p`` is served by group ``p % groups``, lane ``sub`` of a
@@ -349,6 +374,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
             v_lim = skin / (wp.float64(4.0) * wp.float64(list_steps) * dt)
+            t_start = _clock()
+            t_last = t_start
+            ck0 = wp.int64(0)
+            ck1 = wp.int64(0)
+            ck2 = wp.int64(0)
+            ck3 = wp.int64(0)
+            ck4 = wp.int64(0)
             # load the cell into shared memory
             for p in range(g, count, groups):
                 if sub == 0:
@@ -368,6 +400,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _shared_f64(bp + 38, particle_inv_inertia[i], 1)
             _tilt_table(0, local, cth, cthd, cthdd, dt)
             block_sync()
+            if wp.static(clocks):
+                t_now = _clock()
+                ck0 = ck0 + (t_now - t_last)
+                t_last = t_now
             i_fz = zero
             i_mx = zero
             i_pn = zero
@@ -462,6 +498,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 found = it
                         _shared_i32(_IN_BASE + e, found, 1)
                     block_sync()
+                    if wp.static(clocks):
+                        t_now = _clock()
+                        ck1 = ck1 + (t_now - t_last)
+                        t_last = t_now
                 for s in range(4):
                     tau = (wp.float64(step) + stage_c(s)) * dt
                     w = cw + (cwd + half * cwdd * tau) * tau
@@ -526,6 +566,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         _sh_set_vec(ib + 3, tc)
                         _sh_set_vec(ib + 6, tk)
                     block_sync()
+                    if wp.static(clocks):
+                        t_now = _clock()
+                        ck2 = ck2 + (t_now - t_last)
+                        t_last = t_now
                     if eval_only != 0:
                         break
                     if s == 3 and step + 1 < n_sub:
@@ -591,6 +635,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         if wp.dot(v, v) > v_lim * v_lim:
                             wp.atomic_add(flag_out, 0, 1)
                     block_sync()
+                    if wp.static(clocks):
+                        t_now = _clock()
+                        ck3 = ck3 + (t_now - t_last)
+                        t_last = t_now
             # write the cell back
             for p in range(g, count, groups):
                 if sub == 0 and eval_only == 0:
@@ -616,6 +664,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         cell_int_out[c, j] = r[j]
             # the next launch reuses the shared buffers
             block_sync()
+            if wp.static(clocks):
+                t_now = _clock()
+                ck4 = ck4 + (t_now - t_last)
+                t_last = t_now
+                if local == 0:
+                    clock_out[c, 0] = clock_out[c, 0] + ck0
+                    clock_out[c, 1] = clock_out[c, 1] + ck1
+                    clock_out[c, 2] = clock_out[c, 2] + ck2
+                    clock_out[c, 3] = clock_out[c, 3] + ck3
+                    clock_out[c, 4] = clock_out[c, 4] + ck4
+                    clock_out[c, 5] = clock_out[c, 5] + (t_last - t_start)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})

@@ -227,12 +227,15 @@ class SolverSubcycle:
             many as 128 registers per thread allow.
         contact_precision: "float64" (default) or "float32" for the contact law (overlaps, gaps and
             relative velocities stay float64; benchmarks/RESULTS.md gives the measured agreement)
+        phase_clocks: profiling build of the particle kernel that sums each cell's cycles per phase into
+            ``clock`` (CUDA; ``benchmarks/profile_subcycle.py``)
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
-                 list_steps: int | None = None):
+                 list_steps: int | None = None, phase_clocks: bool = False):
         from .kernels.subcycle import (
+            CLOCK_COLUMNS,
             INTERVAL_COLUMNS,
             MAX_BLOCK,
             MAX_CANDIDATES,
@@ -271,7 +274,7 @@ class SolverSubcycle:
             sms = model.device.sm_count if cuda else 0
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
-        self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision)
+        self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks)
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
@@ -287,6 +290,8 @@ class SolverSubcycle:
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
         # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity
         self.flag = wp.zeros(2, dtype=wp.int32, device=d)
+        # the cycles per phase of each cell's particle launches, summed (profiling builds, ``phase_clocks``)
+        self.clock = wp.zeros((max(model.n_cells, 1) if phase_clocks else 1, CLOCK_COLUMNS), dtype=wp.int64, device=d)
         h = model.host
         prop = foh_propagator(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt)
         self.propagator = wp.array(prop, dtype=wp.float64, device=d)
@@ -365,7 +370,7 @@ class SolverSubcycle:
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
                               wp.float64(self.skin), self.list_steps, int(eval_only), self.cell_coef],
                       outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
-                               state.stage_w, self.cell_int if out is None else out, self.flag],
+                               state.stage_w, self.cell_int if out is None else out, self.flag, self.clock],
                       block_dim=self.block_dim, device=m.device)
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
