@@ -24,7 +24,7 @@ import numpy as np
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
-          pre_drive: float = 0.0):
+          pre_drive: float = 0.0, phase_clocks: bool = False):
     import warp as wp
 
     import warpdamp
@@ -48,7 +48,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     static_equilibrium(model, state, solver)
     if coupling == "subcycle":
         solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks,
-                                contact_precision=contact_precision)
+                                contact_precision=contact_precision, phase_clocks=phase_clocks)
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
@@ -66,6 +66,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     # untimed drive first, so that the timed part sees a bed the drive has stirred, as a record does
     for _ in range(int(round(pre_drive / (rows * every * model.dt)))):
         record_block(solver, state, buf, rows, every)
+    if phase_clocks:
+        solver.clock.zero_()
     t0 = time.perf_counter()
     for k in range(n_blocks):
         record_block(solver, state, buf, rows, every)
@@ -93,6 +95,14 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "cases_per_hour_40s": cases * 3600.0 / (40.0 * wall / sim),
         "fill_fraction": float(np.mean(__import__("warpdamp.api", fromlist=["x"]).fill_fractions(model, state))),
     }
+    if phase_clocks:
+        # the particle launches' cycles per phase over the timed part (intervals and recorder samples), per step,
+        # mean over the cells and of the slowest cell
+        from warpdamp.kernels.subcycle import CLOCK_PHASES
+
+        ck = solver.clock.numpy()[: model.n_cells].astype(np.float64) / steps
+        out["phase_cycles_per_step"] = dict(zip(CLOCK_PHASES, ck.mean(axis=0).tolist()))
+        out["phase_cycles_per_step_worst_cell"] = dict(zip(CLOCK_PHASES, ck.max(axis=0).tolist()))
     return out
 
 
@@ -113,6 +123,8 @@ def main(argv=None):
     p.add_argument("--block-rows", type=int, help="recorder samples per CUDA graph")
     p.add_argument("--contact-precision", default="float64", choices=("float64", "float32"),
                    help="contact law precision of the subcycled kernel")
+    p.add_argument("--phase-clocks", action="store_true",
+                   help="subcycled runs with the profiling build of the particle kernel: print its cycles per phase")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[,...] "
                    "(e.g. 8:float64:1,4:float32:16); --cases, --lanes and --contact-precision are then ignored")
@@ -123,11 +135,12 @@ def main(argv=None):
             _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
                              coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
-                             pre_drive=a.pre_drive))
+                             pre_drive=a.pre_drive, phase_clocks=a.phase_clocks))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
-              contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive)
+              contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
+              phase_clocks=a.phase_clocks and a.coupling == "subcycle")
     _report(a, r)
     return 0
 
@@ -143,6 +156,10 @@ def _report(a, r):
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
     print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")
+    if "phase_cycles_per_step" in r:
+        print("  particle kernel cycles per step: " + ", ".join(
+            f"{k} {v:.0f} (worst cell {r['phase_cycles_per_step_worst_cell'][k]:.0f})"
+            for k, v in r["phase_cycles_per_step"].items()))
     sys.stdout.flush()
     if a.json:
         with open(a.json, "a") as f:

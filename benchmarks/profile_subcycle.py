@@ -149,7 +149,7 @@ def main(argv=None):
             rows.append({"state": "", "variant": "empty kernel", "us_per_launch": wall / a.launches * 1e6})
         # the phase clocks: thread 0's cycles per phase of each block (the profiling build of the kernel)
         if dev.is_cuda:
-            from warpdamp.kernels.subcycle import CLOCK_COLUMNS
+            from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES
 
             s = SolverSubcycle(model, 10, lanes=a.lanes, phase_clocks=True)
             s.cell_coef.assign(coef)
@@ -161,7 +161,7 @@ def main(argv=None):
             ck = s.clock.numpy()[: model.n_cells].astype(np.float64) / a.launches  # cycles per launch per cell
             mean, worst = ck.mean(axis=0), ck.max(axis=0)
             ghz = mean[CLOCK_COLUMNS - 1] / (wall / a.launches) * 1e-9  # cycles of the block over the launch's wall
-            names = ("load", "list rebuilds", "stage items", "stage sums+advance", "write+reduce", "total")
+            names = CLOCK_PHASES
             per = (1, 1, 40, 40, 1, 1)  # per launch, or per stage (10 steps x 4 stages)
             print(f"{name:9s} phase clocks (10 steps per launch; {wall / a.launches * 1e6:.2f} us per launch; "
                   f"block clock over launch wall {ghz:.3f} GHz):", flush=True)

@@ -190,7 +190,8 @@ def _clock() -> wp.int64:
 #: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
 #: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
 #: advances of the stages, in the write-back and reduction, and in all
-CLOCK_COLUMNS = 6
+CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "total")
+CLOCK_COLUMNS = len(CLOCK_PHASES)
 
 
 @wp.func
