@@ -8,7 +8,7 @@ change them; prints one line per variant.
 States: ``deposited`` (the benchmark's 1 ms settle after the random deposition) and ``stirred`` (``--settle``
 under gravity, then ``--drive`` of the random drive through the subcycled coupling, as a record sees it).
 Variants: list rebuild every 5 (default), 10 or 1 steps; skins of r/10 (default), r/1000 (about the closed
-contacts only) and r/4; the float32 law; zero steps (the launch's fixed cost: load, tile sums, store); an
+contacts only) and r/4; the float32 law; a law without contact arithmetic; zero steps (the launch's fixed cost: load, tile sums, store); an
 empty kernel of the same grid (a graph node's own cost); on CUDA the phase clocks of a profiling build (thread
 0's cycles per phase of each block: load, list rebuilds, item evaluations, particle sums and advances, write-back).
 """
@@ -21,6 +21,7 @@ import sys
 import time
 
 import numpy as np
+import warp as wp
 
 
 def items(model, state, skin):
@@ -36,6 +37,30 @@ def items(model, state, skin):
         pairs.append(np.sum(np.triu(d < reach + skin, 1)))
         closed.append(np.sum(np.triu(d < reach, 1)))
     return float(np.mean(pairs)), float(np.max(pairs)), float(np.mean(closed))
+
+
+def _null_law():
+    """A contact law that does no contact arithmetic (forces of ~1e-30 N that keep the state's loads live):
+    the kernel with it times everything but the law."""
+    import types
+
+    tiny = wp.constant(wp.float64(1.0e-30))
+    zero = wp.constant(wp.float64(0.0))
+
+    @wp.func
+    def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64, pj: wp.vec3d,
+                     vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64, kn_factor: wp.float64,
+                     alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+        return (pj - pi + vi - vj) * (tiny * (ri + rj)), wi * (tiny * mi), wj * (tiny * mj), zero, zero, zero
+
+    @wp.func
+    def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64, normal: wp.vec3d,
+                        offset: wp.float64, w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64,
+                        thd: wp.float64, kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
+        f = (normal * (offset + w * cs + sn) + pi + vi) * (tiny * ri)
+        return f, wi * (tiny * mi), f[2], f[1] * (wd + thd), zero, zero, zero
+
+    return types.SimpleNamespace(pair_contact=pair_contact, wall_contact_cs=wall_contact_cs)
 
 
 def _empty_kernel():
@@ -89,6 +114,7 @@ def main(argv=None):
     wp.init()
     dev = wp.get_device(a.device)
     rows = []
+    null_law = _null_law()
     # the drive is generated for the configured duration and is zero after it: the duration covers the
     # stirring and the timings
     for name, settle_s, drive_s in (("deposited", 0.001, 0.0), ("stirred", a.settle, a.drive)):
@@ -110,7 +136,7 @@ def main(argv=None):
         for label, kw, n_sub in (("default", {}, 10), ("lists every 10 steps", {"list_steps": 10}, 10),
                                  ("lists every step", {"list_steps": 1}, 10), ("skin r/1000", {"skin": 1e-3 * r}, 10),
                                  ("skin r/4", {"skin": 0.25 * r}, 10), ("float32 law", {"contact_precision": "float32"}, 10),
-                                 ("zero steps", {}, 0)):
+                                 ("no contact law", {"law": null_law}, 10), ("zero steps", {}, 0)):
             s = SolverSubcycle(model, 10, lanes=a.lanes, **kw)
             s.cell_coef.assign(coef)
 

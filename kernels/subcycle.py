@@ -283,18 +283,22 @@ def stage_c(s: wp.int32):
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
-                              phase_clocks: bool = False):
+                              phase_clocks: bool = False, law=None):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
     law of :mod:`.contact_f32`, overlaps and relative velocities still in float64); one compiled variant
     per choice, made on first use. ``phase_clocks`` builds a profiling variant that adds thread 0's cycles
-    per phase of each launch to its ``clock_out`` (see ``CLOCK_COLUMNS``); the others leave it untouched."""
-    key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks))
-    clocks = bool(phase_clocks)
+    per phase of each launch to its ``clock_out`` (see ``CLOCK_COLUMNS``); the others leave it untouched.
+    ``law``, for profiling only, replaces the contact law by another object with ``pair_contact`` and
+    ``wall_contact_cs`` of the same signatures (``benchmarks/profile_subcycle.py`` times a law that does no
+    contact arithmetic)."""
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
-    law = contact if contact_precision == "float64" else contact_f32
+    key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law))
+    clocks = bool(phase_clocks)
+    if law is None:
+        law = contact if contact_precision == "float64" else contact_f32
     pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:

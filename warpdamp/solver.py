@@ -229,11 +229,13 @@ class SolverSubcycle:
             relative velocities stay float64; benchmarks/RESULTS.md gives the measured agreement)
         phase_clocks: profiling build of the particle kernel that sums each cell's cycles per phase into
             ``clock`` (CUDA; ``benchmarks/profile_subcycle.py``)
+        law: profiling only: another contact law for the particle kernel (see
+            :func:`warpdamp.kernels.subcycle.subcycle_particles_kernel`)
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
-                 list_steps: int | None = None, phase_clocks: bool = False):
+                 list_steps: int | None = None, phase_clocks: bool = False, law=None):
         from .kernels.subcycle import (
             CLOCK_COLUMNS,
             INTERVAL_COLUMNS,
@@ -274,7 +276,7 @@ class SolverSubcycle:
             sms = model.device.sm_count if cuda else 0
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
-        self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks)
+        self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks, law)
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
