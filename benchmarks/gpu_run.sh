@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|ab|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -15,6 +15,13 @@ if ls .device/wheels/*.whl >/dev/null 2>&1; then
   python3 -m pip install -q --no-deps --target /tmp/wd .device/wheels/*.whl
 fi
 export PYTHONPATH=/tmp/w:/tmp/wd
+# a baseline commit to time beside this one (target ab): made here by
+#   mkdir -p .device/base && git archive -o .device/base/src.tar COMMIT && git rev-parse --short COMMIT > .device/base/commit
+# and carried with .device/wb
+if [ -f .device/base/src.tar ]; then
+  rm -rf /tmp/base /tmp/wdb && mkdir -p /tmp/base && tar -xf .device/base/src.tar -C /tmp/base \
+    && python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/wdb /tmp/base || exit 5
+fi
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
 git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
@@ -36,6 +43,16 @@ for what in "${@:-all}"; do
     # the phase clocks of the particle kernel on the driven bed of a record (one case and a 16-case batch)
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1,4:float64:16 ;;
+  esac
+  case $what in
+  ab)
+    # this commit against the baseline of .device/base, alternating, on the driven bed of a record
+    for i in 1 2; do
+      T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+      echo "baseline $(cat .device/base/commit 2>/dev/null):" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb B=/tmp/base/benchmarks/bench_paper.py T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 \
+        --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+    done ;;
   esac
   case $what in
   main)
