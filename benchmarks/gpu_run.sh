@@ -15,13 +15,15 @@ if ls .device/wheels/*.whl >/dev/null 2>&1; then
   python3 -m pip install -q --no-deps --target /tmp/wd .device/wheels/*.whl
 fi
 export PYTHONPATH=/tmp/w:/tmp/wd
-# a baseline commit to time beside this one (target ab): made here by
-#   mkdir -p .device/base && git archive -o .device/base/src.tar COMMIT && git rev-parse --short COMMIT > .device/base/commit
+# baseline commits to time beside this one (target ab), each made here by
+#   mkdir -p .device/base && git archive -o .device/base/NAME.tar COMMIT
 # and carried with .device/wb
-if [ -f .device/base/src.tar ]; then
-  rm -rf /tmp/base /tmp/wdb && mkdir -p /tmp/base && tar -xf .device/base/src.tar -C /tmp/base \
-    && python3 -m pip install -q --no-deps --no-build-isolation --target /tmp/wdb /tmp/base || exit 5
-fi
+for tarball in .device/base/*.tar; do
+  [ -f "$tarball" ] || continue
+  name=$(basename "$tarball" .tar)
+  rm -rf "/tmp/base_$name" "/tmp/wdb_$name" && mkdir -p "/tmp/base_$name" && tar -xf "$tarball" -C "/tmp/base_$name" \
+    && python3 -m pip install -q --no-deps --no-build-isolation --target "/tmp/wdb_$name" "/tmp/base_$name" || exit 5
+done
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
 git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
@@ -46,12 +48,16 @@ for what in "${@:-all}"; do
   esac
   case $what in
   ab)
-    # this commit against the baseline of .device/base, alternating, on the driven bed of a record
+    # this commit against the baselines of .device/base, alternating, on the driven bed of a record
     for i in 1 2; do
       T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      echo "baseline $(cat .device/base/commit 2>/dev/null):" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb B=/tmp/base/benchmarks/bench_paper.py T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 \
-        --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+      for tarball in .device/base/*.tar; do
+        [ -f "$tarball" ] || continue
+        name=$(basename "$tarball" .tar)
+        echo "baseline $name:" | tee -a "$OUT/bench.txt"
+        PYTHONPATH=/tmp/w:/tmp/wdb_$name B=/tmp/base_$name/benchmarks/bench_paper.py T=120 bench --balls 28 --settle 0.05 \
+          --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+      done
     done ;;
   esac
   case $what in

@@ -17,6 +17,22 @@ _HALF = wp.constant(wp.float64(0.5))
 _ONE = wp.constant(wp.float64(1.0))
 
 
+_RSQRT = """
+#if defined(__CUDA_ARCH__)
+return ::rsqrt(x);
+#else
+return 1.0 / ::sqrt(x);
+#endif
+"""
+
+
+@wp.func_native(_RSQRT)
+def rsqrt(x: wp.float64) -> wp.float64:
+    """``1 / sqrt(x)`` (CUDA's ``rsqrt``, within 1 ulp: one operation on the contact's chain of dependent
+    work instead of a square root and a division)."""
+    ...
+
+
 @wp.func
 def tsuji_normal_force(delta: wp.float64, delta_dot: wp.float64, kn: wp.float64, eta: wp.float64):
     """Magnitude of the Tsuji normal contact force [N] (paper Eq. 16, with Tsuji 1992's sqrt(m* k_n)):
@@ -39,11 +55,12 @@ def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.fl
     ``rate`` [1/s]: ``|F_t| = min(mu F_n, m_eff rate |v_t|)``, so that a slip below
     ``mu F_n / (m_eff rate)`` is damped out smoothly instead of chattering.
     """
-    speed = wp.length(v_t)
-    if speed <= wp.float64(1.0e-30):
+    s2 = wp.dot(v_t, v_t)
+    if s2 <= wp.float64(1.0e-60):
         return wp.vec3d(_ZERO, _ZERO, _ZERO)
-    ft = wp.min(mu * fn, m_eff * rate * speed)
-    return v_t * (-ft / speed)
+    inv = rsqrt(s2)
+    ft = wp.min(mu * fn, m_eff * rate * (s2 * inv))
+    return v_t * (-ft * inv)
 
 
 @wp.func
@@ -71,9 +88,9 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
         return z, z, z, _ZERO, _ZERO, _ZERO
-    dist = wp.sqrt(dist2)
-    delta = reach - dist
-    n = d / dist
+    inv = rsqrt(dist2)
+    delta = reach - dist2 * inv
+    n = d * inv
     m_star = mi * mj / (mi + mj)
     kn = kn_factor * wp.sqrt(ri * rj / reach)
     eta = alpha * wp.sqrt(m_star * kn)

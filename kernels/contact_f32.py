@@ -103,9 +103,9 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO64:
         return z, z, z, _ZERO64, _ZERO64, _ZERO64
-    dist = wp.sqrt(dist2)
-    delta = wp.float32(reach - dist)
-    n = to_f32(d / dist)
+    inv = contact.rsqrt(dist2)
+    delta = wp.float32(reach - dist2 * inv)
+    n = to_f32(d * inv)
     r_i = wp.float32(ri)
     r_j = wp.float32(rj)
     m_i = wp.float32(mi)
