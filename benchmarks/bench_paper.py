@@ -24,7 +24,7 @@ import numpy as np
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
-          pre_drive: float = 0.0, phase_clocks: bool = False):
+          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None):
     import warp as wp
 
     import warpdamp
@@ -68,12 +68,16 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         record_block(solver, state, buf, rows, every)
     if phase_clocks:
         solver.clock.zero_()
+    prof = _kernel_trace(trace)
     t0 = time.perf_counter()
     for k in range(n_blocks):
         record_block(solver, state, buf, rows, every)
         buf.numpy(rows)  # the host copy of each block, as a run does
     wp.synchronize_device(device)
     wall = time.perf_counter() - t0
+    if prof is not None:
+        prof.__exit__(None, None, None)
+        prof.export_chrome_trace(trace)
     if hasattr(solver, "check"):
         solver.check()
     steps = n_blocks * rows * every
@@ -106,6 +110,40 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     return out
 
 
+def _kernel_trace(path):
+    """A started PyTorch profiler of the process's CUDA kernels (CUPTI: Warp's kernels, graph nodes included)
+    when ``path`` is given, else None. PyTorch is needed only for this benchmark option."""
+    if not path:
+        return None
+    from torch.profiler import ProfilerActivity, profile
+
+    prof = profile(activities=[ProfilerActivity.CUDA])
+    prof.__enter__()
+    return prof
+
+
+def kernel_summary(path, steps):
+    """Per kernel name of a chrome trace (``--trace``): launches, total and mean device time; and the span
+    from the first kernel's start to the last one's end, against the kernels' busy time."""
+    with open(path) as f:
+        events = [e for e in json.load(f)["traceEvents"] if e.get("cat") == "kernel"]
+    if not events:
+        return "no kernels in the trace"
+    by = {}
+    for e in events:
+        n, t = by.get(e["name"], (0, 0.0))
+        by[e["name"]] = (n + 1, t + float(e["dur"]))
+    start = min(float(e["ts"]) for e in events)
+    end = max(float(e["ts"]) + float(e["dur"]) for e in events)
+    busy = sum(t for _, t in by.values())
+    lines = [f"  kernels over {steps} steps: span {end - start:.0f} us ({(end - start) / steps:.2f} us/step), "
+             f"busy {busy:.0f} us ({busy / steps:.2f} us/step), gaps {(end - start - busy) / steps:.2f} us/step"]
+    for name, (n, t) in sorted(by.items(), key=lambda kv: -kv[1][1]):
+        short = name.split("_cuda_kernel")[0][-60:]
+        lines.append(f"    {t / steps:8.2f} us/step  {n:7d} launches  {t / n:8.2f} us each  {short}")
+    return "\n".join(lines)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--device", default="cpu")
@@ -125,6 +163,9 @@ def main(argv=None):
                    help="contact law precision of the subcycled kernel")
     p.add_argument("--phase-clocks", action="store_true",
                    help="subcycled runs with the profiling build of the particle kernel: print its cycles per phase")
+    p.add_argument("--record-rate", type=float, default=50000.0, help="recorder samples per second [Hz]")
+    p.add_argument("--trace", help="write a chrome trace of the timed part's CUDA kernels here (needs PyTorch) "
+                   "and print the device time per kernel")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[,...] "
                    "(e.g. 8:float64:1,4:float32:16); --cases, --lanes and --contact-precision are then ignored")
@@ -133,14 +174,16 @@ def main(argv=None):
         for v in a.variants.split(","):
             lanes, prec, cases = v.split(":")
             _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
+                             record_rate=a.record_rate,
                              coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
-                             pre_drive=a.pre_drive, phase_clocks=a.phase_clocks))
+                             pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace))
         return 0
-    r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, coupling=a.coupling,
+    r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
+              coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
-              phase_clocks=a.phase_clocks and a.coupling == "subcycle")
+              phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace)
     _report(a, r)
     return 0
 
@@ -156,6 +199,8 @@ def _report(a, r):
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
     print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")
+    if a.trace:
+        print(kernel_summary(a.trace, r["steps"]))
     if "phase_cycles_per_step" in r:
         print("  particle kernel cycles per step: " + ", ".join(
             f"{k} {v:.0f} (worst cell {r['phase_cycles_per_step_worst_cell'][k]:.0f})"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|ab|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|ab|trace|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -51,7 +51,7 @@ for what in "${@:-all}"; do
     # this commit against the baselines of .device/base, alternating, on the driven bed of a record
     for i in 1 2; do
       T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      for tarball in .device/base/*.tar; do
+      for tarball in "$repo"/.device/base/*.tar; do
         [ -f "$tarball" ] || continue
         name=$(basename "$tarball" .tar)
         echo "baseline $name:" | tee -a "$OUT/bench.txt"
@@ -59,6 +59,14 @@ for what in "${@:-all}"; do
           --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
       done
     done ;;
+  esac
+  case $what in
+  trace)
+    # the device time of every kernel of a record's timed part (PyTorch's CUPTI profiler), one case
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 \
+      --trace "$OUT/trace.json"
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 \
+      --record-rate 5000 --block-rows 100 --trace "$OUT/trace_5khz.json" ;;
   esac
   case $what in
   main)
