@@ -81,6 +81,6 @@ def particle_stage(
     """One RK4 stage for each particle: dp/dt = v, dv/dt = f/m + g, d omega/dt = I^-1 tau, with
     I = 2/5 m r^2. Stage states are overwritten after all forces of the stage are known."""
     i = wp.tid()
-    rk4_particle_update(i, stage, dt, qd_stage[i], particle_f_in[i] / particle_mass[i] + gravity,
+    rk4_particle_update(i, stage, dt, qd_stage[i], particle_f_in[i] * (wp.float64(1.0) / particle_mass[i]) + gravity,
                         particle_t_in[i] * particle_inv_inertia[i], q0, qd0, w0, q_stage, qd_stage, w_stage,
                         acc_q, acc_qd, acc_w)

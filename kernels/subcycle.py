@@ -46,8 +46,9 @@ ITEM_CAPACITY = 352
 MAX_BLOCK = 512
 #: doubles of shared state per particle: two buffers of the stage q, qd, w (0-8 and 9-17, read and written
 #: alternately by the RK stages), base q, qd, w (18-26), RK4 sums (27-35), radius [m], mass [kg], inverse
-#: inertia [1/(kg m^2)] (36-38)
-STRIDE = 39
+#: inertia [1/(kg m^2)], inverse mass [1/kg] (36-39), one pad (an odd stride keeps the doubles of a warp's
+#: 16 particles in distinct shared-memory banks)
+STRIDE = 41
 #: doubles of shared result per contact item: force on its first particle, torque on it, torque on the
 #: second particle of a pair
 ITEM_STRIDE = 9
@@ -55,9 +56,6 @@ _STRIDE = wp.constant(STRIDE)
 _ITEM_STRIDE = wp.constant(ITEM_STRIDE)
 _ITEM_CAP = wp.constant(ITEM_CAPACITY)
 _ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
-#: doubles of the cell tilt's cos and sin at the 4 stages of a step, two steps (by parity), after the items
-TRIG_DOUBLES = 16
-_TRIG_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE)
 #: candidates a particle may have (cell mates plus planes): the item code's radix
 MAX_CANDIDATES = 128
 _CODE = wp.constant(MAX_CANDIDATES)
@@ -90,9 +88,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE + TRIG_DOUBLES}];
+__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
 #else
-static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE + TRIG_DOUBLES}];
+static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -152,6 +150,39 @@ return pred != 0 ? 1 : 0;
 def _group_ballot(pred: wp.int32, lanes: wp.int32) -> wp.int32:
     """Bit ``k`` set where lane ``k`` of this thread's group of ``lanes`` (aligned in its warp) has
     ``pred``; all 32 lanes of the warp must take part."""
+    ...
+
+
+_vec6d = wp.types.vector(length=6, dtype=wp.float64)
+
+_GROUP_SUM = """
+wp::vec_t<6, wp::float64> r = v;
+#if defined(__CUDA_ARCH__)
+for (int o = lanes >> 1; o > 0; o >>= 1) {
+#pragma unroll
+    for (int k = 0; k < 6; ++k) r[k] += __shfl_xor_sync(0xffffffffu, r[k], o);
+}
+#elif WP_TILE_BLOCK_DIM > 1
+static double xch[6 * WP_TILE_BLOCK_DIM];
+int t = wp_cpu_get_thread_idx();
+for (int k = 0; k < 6; ++k) xch[6 * t + k] = r[k];
+WP_TILE_SYNC();
+int base = t & ~(lanes - 1);
+for (int k = 0; k < 6; ++k) {
+    double a = 0.0;
+    for (int l = 0; l < lanes; ++l) a += xch[6 * (base + l) + k];
+    r[k] = a;
+}
+WP_TILE_SYNC();
+#endif
+return r;
+"""
+
+
+@wp.func_native(_GROUP_SUM)
+def _group_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
+    """Sum of ``v`` over this thread's group of ``lanes`` threads (aligned in its warp; a butterfly of the 6
+    components together), valid in the group's first lane; all 32 lanes of the warp must take part."""
     ...
 
 
@@ -257,19 +288,16 @@ def _kind_ballots(kind: wp.int32, lanes: wp.int32):
 
 
 @wp.func
-def _tilt_table(step: wp.int32, local: wp.int32, cth: wp.float64, cthd: wp.float64, cthdd: wp.float64,
-                dt: wp.float64):
-    """The cos and sin of the cell tilt at the 4 stages of ``step`` into the shared table (slot ``step % 2``),
-    one stage each by the block's last 4 threads (those least likely to hold a particle; the CPU's one
-    thread does all four). Readers must wait for a barrier."""
-    half = wp.float64(0.5)
-    for s in range(4):
-        if local == wp.max(wp.block_dim() - 4 + s, 0):
-            tau = (wp.float64(step) + stage_c(s)) * dt
-            th = cth + (cthd + half * cthdd * tau) * tau
-            t = _TRIG_BASE + (step % 2) * 8 + 2 * s
-            _shared_f64(t, wp.cos(th), 1)
-            _shared_f64(t + 1, wp.sin(th), 1)
+def _tilt(cs0: wp.float64, sn0: wp.float64, th0: wp.float64, d: wp.float64):
+    """cos and sin of the cell tilt ``th0 + d`` from those of ``th0`` (``cs0``, ``sn0``): by the angle sum with
+    the Taylor series of ``d`` to ``d^7``, within round-off for ``|d| < 0.01`` (the next terms are below
+    3e-21; a coupling interval moves the tilt by ~1e-4 rad), else directly."""
+    if wp.abs(d) >= wp.float64(0.01):
+        return wp.cos(th0 + d), wp.sin(th0 + d)
+    d2 = d * d
+    cd = wp.float64(1.0) - d2 * (wp.float64(0.5) - d2 * (wp.float64(1.0 / 24.0) - d2 * wp.float64(1.0 / 720.0)))
+    sd = d * (wp.float64(1.0) - d2 * (wp.float64(1.0 / 6.0) - d2 * (wp.float64(1.0 / 120.0) - d2 * wp.float64(1.0 / 5040.0))))
+    return cs0 * cd - sn0 * sd, sn0 * cd + cs0 * sd
 
 
 @wp.func
@@ -403,7 +431,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _shared_f64(bp + 36, particle_radius[i], 1)
                     _shared_f64(bp + 37, particle_mass[i], 1)
                     _shared_f64(bp + 38, particle_inv_inertia[i], 1)
-            _tilt_table(0, local, cth, cthd, cthdd, dt)
+                    _shared_f64(bp + 39, wp.float64(1.0) / particle_mass[i], 1)
+            # the tilt at the interval start (its cos and sin at every stage follow by the angle sum)
+            cth_c = wp.cos(cth)
+            cth_s = wp.sin(cth)
             block_sync()
             if wp.static(clocks):
                 t_now = _clock()
@@ -428,8 +459,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     tau0 = wp.float64(step) * dt
                     w0 = cw + (cwd + half * cwdd * tau0) * tau0
                     # the tilt at the step start is that of its first stage (the same tau)
-                    cs0 = _sh(_TRIG_BASE + (step % 2) * 8)
-                    sn0 = _sh(_TRIG_BASE + (step % 2) * 8 + 1)
+                    cs0, sn0 = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau0) * tau0)
                     # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
                     # below it) and planes, packed
                     for p in range(g, p_end, groups):
@@ -512,10 +542,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     w = cw + (cwd + half * cwdd * tau) * tau
                     wd = cwd + cwdd * tau
                     thd = cthd + cthdd * tau
-                    # the cell's rotation, from the table made a step ahead (FP64 cos and sin cost about
-                    # as much as a contact: off the stage's chain)
-                    cs = _sh(_TRIG_BASE + (step % 2) * 8 + 2 * s)
-                    sn = _sh(_TRIG_BASE + (step % 2) * 8 + 2 * s + 1)
+                    # the cell's rotation (an FP64 cos and sin cost about as much as a contact; the angle sum
+                    # costs a few multiply-adds that do not wait on the particle state)
+                    cs, sn = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau) * tau)
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1
@@ -577,39 +606,46 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         t_last = t_now
                     if eval_only != 0:
                         break
-                    if s == 3 and step + 1 < n_sub:
-                        _tilt_table(step + 1, local, cth, cthd, cthdd, dt)
-                    # every particle sums its items in candidate order (mates below it, mates above it,
-                    # planes) and advances into the other state buffer
-                    for p in range(local, count, wp.block_dim()):
-                        bp = p * _STRIDE
-                        npk = _shared_i32(_NP_BASE + p, 0, 0)
-                        off = _shared_i32(_OFF_BASE + p, 0, 0)
+                    # every particle's group sums its items in candidate order (mates below it, mates above
+                    # it, planes; lane sub takes every lanes-th of them), then its first lane advances it into
+                    # the other state buffer
+                    for p in range(g, p_end, groups):
                         f = zv
                         tq = zv
-                        e0 = off / _P1
-                        e1 = wp.min(e0 + (npk / _P1) % _P1, _ITEM_CAP)
-                        for e in range(e0, e1):
-                            it = _shared_i32(_IN_BASE + e, 0, 0)
-                            if it >= 0:
-                                ib = _ITEM_BASE + it * _ITEM_STRIDE
-                                f = f - _sh_vec(ib)
-                                tq = tq + _sh_vec(ib + 6)
-                        e0 = off % _P1
-                        e1 = wp.min(e0 + npk % _P1, _ITEM_CAP)
-                        for e in range(e0, e1):
-                            ib = _ITEM_BASE + e * _ITEM_STRIDE
-                            f = f + _sh_vec(ib)
-                            tq = tq + _sh_vec(ib + 3)
-                        e0 = _shared_i32(_OFFW_BASE + p, 0, 0)
-                        e1 = wp.min(e0 + npk / _P2, _ITEM_CAP)
-                        for e in range(e0, e1):
-                            ib = _ITEM_BASE + e * _ITEM_STRIDE
-                            f = f + _sh_vec(ib)
-                            tq = tq + _sh_vec(ib + 3)
+                        if p < count:
+                            npk = _shared_i32(_NP_BASE + p, 0, 0)
+                            off = _shared_i32(_OFF_BASE + p, 0, 0)
+                            n_in = (npk / _P1) % _P1
+                            n_own = npk % _P1
+                            e_in = off / _P1
+                            e_own = off % _P1 - n_in
+                            e_w = _shared_i32(_OFFW_BASE + p, 0, 0) - n_in - n_own
+                            for j in range(sub, n_in + n_own + npk / _P2, lanes):
+                                if j < n_in:
+                                    if e_in + j < _ITEM_CAP:
+                                        it = _shared_i32(_IN_BASE + e_in + j, 0, 0)
+                                        if it >= 0:
+                                            ib = _ITEM_BASE + it * _ITEM_STRIDE
+                                            f = f - _sh_vec(ib)
+                                            tq = tq + _sh_vec(ib + 6)
+                                else:
+                                    e = e_own + j
+                                    if j >= n_in + n_own:
+                                        e = e_w + j
+                                    if e < _ITEM_CAP:
+                                        ib = _ITEM_BASE + e * _ITEM_STRIDE
+                                        f = f + _sh_vec(ib)
+                                        tq = tq + _sh_vec(ib + 3)
+                        if lanes > 1:
+                            ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), lanes)
+                            f = wp.vec3d(ft[0], ft[1], ft[2])
+                            tq = wp.vec3d(ft[3], ft[4], ft[5])
+                        if p >= count or sub != 0:
+                            continue
+                        bp = p * _STRIDE
                         # RK4 stage of the particle
                         dq = _sh_vec(bp + rd + 3)
-                        dqd = f / _sh(bp + 37) + gravity
+                        dqd = f * _sh(bp + 39) + gravity
                         dw = tq * _sh(bp + 38)
                         aq = _sh_vec(bp + 27) + b * dq
                         aqd = _sh_vec(bp + 30) + b * dqd
