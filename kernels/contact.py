@@ -88,9 +88,10 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
         return z, z, z, _ZERO, _ZERO, _ZERO
-    inv = rsqrt(dist2)
-    delta = reach - dist2 * inv
-    n = d * inv
+    # the overlap from the correctly rounded distance (it cancels: reach - dist ~ 1e-8 m against 2.5e-3 m); the
+    # normal from the reciprocal square root, which runs beside it instead of after it
+    delta = reach - wp.sqrt(dist2)
+    n = d * rsqrt(dist2)
     m_star = mi * mj / (mi + mj)
     kn = kn_factor * wp.sqrt(ri * rj / reach)
     eta = alpha * wp.sqrt(m_star * kn)

@@ -103,9 +103,8 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO64:
         return z, z, z, _ZERO64, _ZERO64, _ZERO64
-    inv = contact.rsqrt(dist2)
-    delta = wp.float32(reach - dist2 * inv)
-    n = to_f32(d * inv)
+    delta = wp.float32(reach - wp.sqrt(dist2))
+    n = to_f32(d * contact.rsqrt(dist2))
     r_i = wp.float32(ri)
     r_j = wp.float32(rj)
     m_i = wp.float32(mi)
