@@ -66,7 +66,9 @@ for what in "${@:-all}"; do
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 \
       --trace "$OUT/trace.json"
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 \
-      --record-rate 5000 --block-rows 100 --trace "$OUT/trace_5khz.json" ;;
+      --record-rate 5000 --block-rows 100 --trace "$OUT/trace_5khz.json"
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 --variants 4:float64:16 \
+      --trace "$OUT/trace_16.json" ;;
   esac
   case $what in
   main)
