@@ -70,9 +70,11 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         solver.clock.zero_()
     prof = _kernel_trace(trace)
     t0 = time.perf_counter()
+    block_ends = []
     for k in range(n_blocks):
         record_block(solver, state, buf, rows, every)
         buf.numpy(rows)  # the host copy of each block, as a run does
+        block_ends.append(time.perf_counter() - t0)
     wp.synchronize_device(device)
     wall = time.perf_counter() - t0
     if prof is not None:
@@ -93,6 +95,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"), "samples_per_graph": rows,
         "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
         "us_per_step": wall / steps * 1e6,
+        "block_wall_s": np.diff([0.0] + block_ends).tolist(),
         "particle_steps_per_s": model.n_particles * steps / wall,
         "wall_s_per_simulated_s": wall / sim,
         "wall_s_for_40s_record": 40.0 * wall / sim,
@@ -195,7 +198,7 @@ def _report(a, r):
              f"min blocks {r['min_blocks']}, contact {r['contact_precision']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
     print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive: "
           f"{r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
-          f"{r['us_per_step']:.2f} us/step")
+          f"{r['us_per_step']:.2f} us/step (blocks: " + ", ".join(f"{b:.3f}" for b in r["block_wall_s"]) + " s)")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
     print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|ab|trace|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|trace|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -69,6 +69,22 @@ for what in "${@:-all}"; do
       --record-rate 5000 --block-rows 100 --trace "$OUT/trace_5khz.json"
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 --variants 4:float64:16 \
       --trace "$OUT/trace_16.json" ;;
+  esac
+  case $what in
+  clockcheck)
+    # one case timed over 1 and 2 record blocks, without and with the kernel trace, the SM clock logged meanwhile
+    nvidia-smi --query-gpu=timestamp,clocks.sm,power.draw,utilization.gpu,clocks_event_reasons.active --format=csv \
+      -lms 100 > "$OUT/smi.csv" &
+    smi=$!
+    for sim in 0.02 0.04; do
+      echo "untraced, $sim s:" | tee -a "$OUT/bench.txt"
+      T=100 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $sim --subcycle-steps 10 --variants 8:float64:1
+      echo "traced, $sim s:" | tee -a "$OUT/bench.txt"
+      T=100 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $sim --subcycle-steps 10 --variants 8:float64:1 \
+        --trace "$OUT/trace_$sim.json"
+    done
+    kill $smi
+    awk -F, 'NR > 1 {print $2}' "$OUT/smi.csv" | sort | uniq -c | sort -rn | head -8 ;;
   esac
   case $what in
   main)
