@@ -76,12 +76,11 @@ for what in "${@:-all}"; do
     nvidia-smi --query-gpu=timestamp,clocks.sm,power.draw,utilization.gpu,clocks_event_reasons.active --format=csv \
       -lms 100 > "$OUT/smi.csv" &
     smi=$!
-    for sim in 0.02 0.04; do
-      echo "untraced, $sim s:" | tee -a "$OUT/bench.txt"
-      T=100 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $sim --subcycle-steps 10 --variants 8:float64:1
-      echo "traced, $sim s:" | tee -a "$OUT/bench.txt"
-      T=100 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $sim --subcycle-steps 10 --variants 8:float64:1 \
-        --trace "$OUT/trace_$sim.json"
+    for run in "0.04 untraced" "0.02 untraced" "0.04 traced"; do
+      set -- $run
+      echo "$2, $1 s:" | tee -a "$OUT/bench.txt"
+      extra=""; [ "$2" = traced ] && extra="--trace $OUT/trace_$1.json"
+      T=60 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $1 --subcycle-steps 10 --variants 8:float64:1 $extra
     done
     kill $smi
     awk -F, 'NR > 1 {print $2}' "$OUT/smi.csv" | sort | uniq -c | sort -rn | head -8 ;;
