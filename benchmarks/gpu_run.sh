@@ -77,10 +77,10 @@ for what in "${@:-all}"; do
       -lms 100 > "$OUT/smi.csv" &
     smi=$!
     for run in "0.04 untraced" "0.02 untraced" "0.04 traced"; do
-      set -- $run
-      echo "$2, $1 s:" | tee -a "$OUT/bench.txt"
-      extra=""; [ "$2" = traced ] && extra="--trace $OUT/trace_$1.json"
-      T=60 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $1 --subcycle-steps 10 --variants 8:float64:1 $extra
+      read -r sim mode <<< "$run"
+      echo "$mode, $sim s:" | tee -a "$OUT/bench.txt"
+      extra=""; [ "$mode" = traced ] && extra="--trace $OUT/trace_$sim.json"
+      T=60 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time $sim --subcycle-steps 10 --variants 8:float64:1 $extra
     done
     kill $smi
     awk -F, 'NR > 1 {print $2}' "$OUT/smi.csv" | sort | uniq -c | sort -rn | head -8 ;;
