@@ -7,6 +7,7 @@ wp.set_module_options({"enable_backward": False})
 #: columns of the per-case sample: the 8 ledger integrals, then particle kinetic [J], gravitational
 #: potential [J], contact elastic energy [J], total cell force F_z [N], total cell moment M_x [N m]
 SAMPLE_COLUMNS = 13
+_sums_vec = wp.types.vector(length=5, dtype=wp.float64)
 
 
 @wp.kernel
@@ -35,7 +36,8 @@ def record_sample(
 ):
     """Copy case ``case``'s modal state and ledger into row ``row`` of the buffers and sum its
     particles' energies and its cells' loads (one tile block per case, lanes over the modes, the
-    cells and the particles; lane 0 writes the sums). The particles of a case are the contiguous range
+    cells and the particles; lane 0 writes the sums; ``RecordBuffer`` launches 256 lanes on CUDA, where one
+    warp's loop over a case's 2240 particles took 40 µs). The particles of a case are the contiguous range
     from its first cell's ``cell_particle_start`` to its last cell's end (cells of a case are
     contiguous and each cell's particles follow the previous cell's, as ``ModelBuilder`` lays them
     out). ``cell_load`` must hold the loads of the current state."""
@@ -69,14 +71,9 @@ def record_sample(
         w = particle_w[i]
         ke = ke + wp.float64(0.5) * mi * wp.dot(v, v) + wp.float64(0.5) * wp.dot(w, w) / particle_inv_inertia[i]
         pe = pe - mi * wp.dot(gravity, particle_q[i])
-    s_ke = wp.tile_sum(wp.tile(ke))
-    s_pe = wp.tile_sum(wp.tile(pe))
-    s_ue = wp.tile_sum(wp.tile(ue))
-    s_fz = wp.tile_sum(wp.tile(fz))
-    s_mx = wp.tile_sum(wp.tile(mx))
+    # one block reduction of the 5 sums
+    tot = wp.tile_sum(wp.tile(_sums_vec(ke, pe, ue, fz, mx), preserve_type=True))
     if lane == 0:
-        rec_case[row, case, 8] = s_ke[0]
-        rec_case[row, case, 9] = s_pe[0]
-        rec_case[row, case, 10] = s_ue[0]
-        rec_case[row, case, 11] = s_fz[0]
-        rec_case[row, case, 12] = s_mx[0]
+        r = tot[0]
+        for j in range(5):
+            rec_case[row, case, 8 + j] = r[j]

@@ -21,7 +21,7 @@ from warpdamp.kernels.modal import (
     reduce_cell_loads,
 )
 from warpdamp.kernels.record import SAMPLE_COLUMNS, record_sample
-from warpdamp.solver import SolverRK4
+from warpdamp.solver import RecordBuffer, SolverRK4
 
 RTOL = 1e-12
 N_MODES = 13
@@ -33,7 +33,8 @@ DRIVE_RATE = 2000.0  # [Hz]
 
 @pytest.fixture(params=["solver", "32 lanes"])
 def lanes(request, device):
-    """Blocks as the solver launches them, and (on the CPU) with 32 cooperative lanes per block."""
+    """Blocks as the solver launches them, and (on the CPU) with the CUDA lanes per block (32, the recorder's
+    256) as cooperative fibers."""
     if request.param == "solver":
         yield
         return
@@ -47,9 +48,9 @@ def lanes(request, device):
         wp.config.enable_cpu_blocks = old
 
 
-def _run(kernel, dim, inputs, outputs, device):
+def _run(kernel, dim, inputs, outputs, device, block_dim=SolverRK4.block_dim):
     """Record the tiled launch as the solver does and replay it."""
-    cmd = wp.launch_tiled(kernel, dim=dim, inputs=inputs, outputs=outputs, block_dim=SolverRK4.block_dim,
+    cmd = wp.launch_tiled(kernel, dim=dim, inputs=inputs, outputs=outputs, block_dim=block_dim,
                           device=device, record_cmd=True)
     cmd.launch()
     wp.synchronize_device(device)
@@ -230,7 +231,8 @@ def test_record_sample(layout, lanes, device):
          [_a(L["cstart"], device, wp.int32), _a(L["ccount"], device, wp.int32), _a(L["pstart"], device, wp.int32),
           _a(L["pcount"], device, wp.int32), _a(mass, device), _a(inv_i, device), wp.vec3d(*gravity), int(row),
           _a(q, device, wp.vec3d), _a(qd, device, wp.vec3d), _a(w, device, wp.vec3d), _a(mq, device),
-          _a(mqd, device), _a(energy, device), _a(cell_load, device)], [rec_q, rec_qd, rec_case], device)
+          _a(mqd, device), _a(energy, device), _a(cell_load, device)], [rec_q, rec_qd, rec_case], device,
+         block_dim=RecordBuffer.block_dim)
     np.testing.assert_array_equal(rec_q.numpy()[row], mq)
     np.testing.assert_array_equal(rec_qd.numpy()[row], mqd)
     out = rec_case.numpy()

@@ -145,6 +145,9 @@ class SolverRK4:
 class RecordBuffer:
     """Device buffers for ``capacity`` recorder samples of every case."""
 
+    #: lanes of the sample kernel's block on CUDA
+    block_dim = 256
+
     def __init__(self, model: Model, capacity: int):
         d = model.device
         self.capacity = int(capacity)
@@ -161,7 +164,7 @@ class RecordBuffer:
                                 m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
                                 state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
                                 state.cell_load],
-                        outputs=[self.q, self.qd, self.case], block_dim=SolverRK4.block_dim, device=m.device)
+                        outputs=[self.q, self.qd, self.case], block_dim=self.block_dim, device=m.device)
 
     def numpy(self, n: int):
         """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, 12)."""
