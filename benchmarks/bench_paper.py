@@ -66,6 +66,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     # untimed drive first, so that the timed part sees a bed the drive has stirred, as a record does
     for _ in range(int(round(pre_drive / (rows * every * model.dt)))):
         record_block(solver, state, buf, rows, every)
+    # graph launches return at once: the untimed blocks must have run before the clock starts
+    wp.synchronize_device(device)
     if phase_clocks:
         solver.clock.zero_()
     prof = _kernel_trace(trace)
