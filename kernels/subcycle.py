@@ -17,8 +17,9 @@ state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` th
 particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer than
 ``skin``) by warp ballots and lay them out as the cell's contact items: every pair of cell mates once, then
 every particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates whole
-items (a warp runs one contact law), then one thread per particle sums its items in candidate order and
-advances it; one barrier after each of the two phases. A particle faster than ``skin / (4 list_steps dt)``
+items (a warp runs one contact law), then each particle's group sums its items in candidate order (a lane
+takes every ``lanes``-th, one warp butterfly adds the lanes) and its first lane advances it; one barrier after
+each of the two phases. A particle faster than ``skin / (4 list_steps dt)``
 raises a flag, so that no contact can be missed silently, and a cell whose items overflow ``ITEM_CAPACITY``
 raises another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in
 the order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
@@ -287,6 +288,10 @@ def _kind_ballots(kind: wp.int32, lanes: wp.int32):
             _group_ballot(_is(kind, 2), lanes))
 
 
+# 1/2!, 1/3!, ... 1/7! as float64 constants (a quotient of literals inside a kernel is evaluated in float32)
+_F2, _F3, _F4, _F5, _F6, _F7 = (wp.constant(wp.float64(1.0 / f)) for f in (2.0, 6.0, 24.0, 120.0, 720.0, 5040.0))
+
+
 @wp.func
 def _tilt(cs0: wp.float64, sn0: wp.float64, th0: wp.float64, d: wp.float64):
     """cos and sin of the cell tilt ``th0 + d`` from those of ``th0`` (``cs0``, ``sn0``): by the angle sum with
@@ -294,10 +299,11 @@ def _tilt(cs0: wp.float64, sn0: wp.float64, th0: wp.float64, d: wp.float64):
     3e-21; a coupling interval moves the tilt by ~1e-4 rad), else directly."""
     if wp.abs(d) >= wp.float64(0.01):
         return wp.cos(th0 + d), wp.sin(th0 + d)
+    # cos d = 1 - e and sin d, with e and sin d to full relative precision; the small corrections are added last
     d2 = d * d
-    cd = wp.float64(1.0) - d2 * (wp.float64(0.5) - d2 * (wp.float64(1.0 / 24.0) - d2 * wp.float64(1.0 / 720.0)))
-    sd = d * (wp.float64(1.0) - d2 * (wp.float64(1.0 / 6.0) - d2 * (wp.float64(1.0 / 120.0) - d2 * wp.float64(1.0 / 5040.0))))
-    return cs0 * cd - sn0 * sd, sn0 * cd + cs0 * sd
+    e = d2 * (_F2 - d2 * (_F4 - d2 * _F6))
+    sd = d * (wp.float64(1.0) - d2 * (_F3 - d2 * (_F5 - d2 * _F7)))
+    return cs0 - (cs0 * e + sn0 * sd), sn0 + (cs0 * sd - sn0 * e)
 
 
 @wp.func
@@ -367,7 +373,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
             threads: at a list rebuild particle ``p`` is served by group ``p % groups``, lane ``sub`` of a
             group testing every ``lanes``-th candidate; at a stage thread ``local`` evaluates every
-            ``block_dim``-th contact item and then sums and advances every ``block_dim``-th particle).
+            ``block_dim``-th contact item, then the same groups sum their particles' items and advance them).
 
             ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
             the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``), adds 1 to

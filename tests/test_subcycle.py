@@ -256,3 +256,30 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
     assert np.all(np.abs(ref[0][:, 0]) > 0) and np.all(ref[0][:, 2] > 0)  # the beds touch their cells
     assert np.max(np.abs(fast[0] - ref[0]) / np.max(np.abs(ref[0]), axis=0)) < 1e-9
     assert np.array_equal(fast[1], ref[1])
+
+
+def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
+    """The particle kernel's cos and sin of the cell tilt ``th0 + d`` from those of ``th0`` (the angle sum with
+    the series of ``d``, or directly for ``|d| >= 0.01``) against NumPy's, for tilts up to 0.3 rad and steps
+    across the switch: within a few units in the last place."""
+    import warp as wp
+
+    from warpdamp.kernels.subcycle import _tilt
+
+    @wp.kernel
+    def tilt(th0: wp.array[wp.float64], d: wp.array[wp.float64], out: wp.array2d[wp.float64]):
+        i = wp.tid()
+        c, s = _tilt(wp.cos(th0[i]), wp.sin(th0[i]), th0[i], d[i])
+        out[i, 0] = c
+        out[i, 1] = s
+
+    rng = np.random.default_rng(3)
+    th0 = rng.uniform(-0.3, 0.3, 400)
+    d = np.concatenate([rng.uniform(-1e-4, 1e-4, 100), rng.uniform(-0.0099, 0.0099, 200),
+                        rng.uniform(-0.02, 0.02, 100)])
+    out = wp.zeros((400, 2), dtype=wp.float64, device=device)
+    wp.launch(tilt, dim=400, inputs=[wp.array(th0, dtype=wp.float64, device=device),
+                                     wp.array(d, dtype=wp.float64, device=device)], outputs=[out], device=device)
+    got = out.numpy()
+    np.testing.assert_allclose(got[:, 0], np.cos(th0 + d), rtol=0, atol=4e-16)
+    np.testing.assert_allclose(got[:, 1], np.sin(th0 + d), rtol=0, atol=4e-16)
