@@ -137,13 +137,12 @@ def test_warns_when_the_bed_still_compacts(device, tmp_path, capsys):
 
 
 def test_a_driven_bed_that_rearranges_from_a_settled_start_does_not_warn(device, tmp_path):
-    """Under the paper's random drive (10 N RMS) a settled bed of 18 balls fluidizes and rearranges: at the
-    record's end its balls sit more than a tenth of a radius away from where they started (all higher, in a
-    fluidized bed, or one lower: which one the chaotic bed shows depends on round-off; a sinking ball is what
-    the earlier sinking criterion took for an unsettled start). The same bed undriven moves by less than
-    that, and at the end of the 0.15 s settle no ball moved near the limit: neither run warns (measured: the
-    driven bed's lowest ball 0.14 mm higher, earlier builds 1.3 mm lower; 0.07 mm sunk undriven; 0.57 mm/s;
-    about 22 s on a 2-core CPU)."""
+    """Under the paper's random drive (10 N RMS) a settled bed of 18 balls fluidizes and rearranges: its balls
+    move at an RMS speed far over the settled limit through the record, and where they end up (one a millimetre
+    lower, in some builds, which the earlier sinking criterion took for an unsettled start; or all higher) is
+    chaotic. The same bed undriven stays at rest and sinks by less than a tenth of a radius, and at the end of
+    the 0.15 s settle no ball moved near the limit: neither run warns (measured: 0.092 against 0.00037 m/s RMS
+    ball speed, 0.07 mm sunk undriven, 0.57 mm/s at the settle's end; about 22 s on a 2-core CPU)."""
     from warpdamp.api import SETTLED_VERTICAL_SPEED
 
     out = {}
@@ -154,10 +153,13 @@ def test_a_driven_bed_that_rearranges_from_a_settled_start_does_not_warn(device,
                        "record_rate": 20000.0, "device": device}}
         res = warpdamp.run(warpdamp.load_config(cfg), str(tmp_path / f"{drive}.h5"), progress=False)
         with h5py.File(res.path) as f:
+            # RMS ball speed over the record, from the particles' kinetic energy
+            speed = np.sqrt(2.0 * np.mean(f["energy/particle_kinetic"][0]) / np.sum(f["particles/mass"][:]))
             out[drive] = (res.summary["max_sinking_m"][0], res.summary["settle_max_vertical_speed_m_s"][0],
-                          [k for k in f.attrs if k.startswith("warning")])
+                          [k for k in f.attrs if k.startswith("warning")], speed)
     r = 1.25e-3
-    assert abs(out["random"][0]) > 0.1 * r > abs(out["none"][0])
+    assert out["random"][3] > 3 * SETTLED_VERTICAL_SPEED > 30 * out["none"][3]
+    assert abs(out["none"][0]) < 0.1 * r
     assert out["random"][1] < SETTLED_VERTICAL_SPEED
     assert out["random"][2] == [] and out["none"][2] == []
 
