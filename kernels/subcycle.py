@@ -9,7 +9,8 @@ The beam is advanced once per coupling interval of ``n_sub`` particle steps:
    launch, one thread block per cell; it returns the cell's interval integrals of its reactions and
    dissipated powers;
 3. ``modal_interval``: the exact (first-order-hold) update of every mode over the interval under the
-   drive and the interval-mean cell loads, and the ledger terms of the interval.
+   drive and the interval-mean cell loads, and the modes' ledger terms of the interval;
+4. ``close_interval``: the interval's ledger of every case, and step 1 for the next interval, in one launch.
 
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
 latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's particle
@@ -798,22 +799,20 @@ def modal_interval(
     mode_power_out[case, m, 2] = hh * (f0 + f1)
 
 
-@wp.kernel
-def cell_predictor(
-    # Model:
+@wp.func
+def _cell_coefficients(
+    c: wp.int32,
+    lane: wp.int32,
     cell_case: wp.array[wp.int32],
     cell_psi: wp.array2d[wp.float64],
     cell_dpsi: wp.array2d[wp.float64],
-    # State in:
     modal_q: wp.array2d[wp.float64],
     modal_qd: wp.array2d[wp.float64],
     modal_qdd: wp.array2d[wp.float64],
-    # Out:
     cell_coef_out: wp.array2d[wp.float64],
 ):
-    """Heave and tilt of each cell and their first two rates from the modal state (one tile block per
-    cell, lanes over the modes): ``(w, w_d, w_dd, theta, theta_d, theta_dd)``."""
-    c, lane = wp.tid()
+    """Cell ``c``'s heave and tilt and their first two rates from the modal state, by the block's lanes over
+    the modes: ``(w, w_d, w_dd, theta, theta_d, theta_dd)``."""
     case = cell_case[c]
     for j in range(2):
         for r in range(3):
@@ -833,21 +832,41 @@ def cell_predictor(
 
 
 @wp.kernel
-def energy_interval(
+def cell_predictor(
     # Model:
+    cell_case: wp.array[wp.int32],
+    cell_psi: wp.array2d[wp.float64],
+    cell_dpsi: wp.array2d[wp.float64],
+    # State in:
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    modal_qdd: wp.array2d[wp.float64],
+    # Out:
+    cell_coef_out: wp.array2d[wp.float64],
+):
+    """Heave and tilt of each cell and their first two rates from the modal state (one tile block per
+    cell, lanes over the modes): ``(w, w_d, w_dd, theta, theta_d, theta_dd)``."""
+    c, lane = wp.tid()
+    _cell_coefficients(c, lane, cell_case, cell_psi, cell_dpsi, modal_q, modal_qd, modal_qdd, cell_coef_out)
+
+
+_ledger_vec = wp.types.vector(length=7, dtype=wp.float64)
+
+
+@wp.func
+def _interval_ledger(
+    case: wp.int32,
+    lane: wp.int32,
     case_cell_start: wp.array[wp.int32],
     case_cell_count: wp.array[wp.int32],
     n_sub: wp.int32,
-    # State in:
     cell_int_in: wp.array2d[wp.float64],
     mode_power_in: wp.array3d[wp.float64],
-    # State (in place):
     energy: wp.array2d[wp.float64],
     step: wp.array[wp.int64],
 ):
-    """Add one interval's ledger terms to each case (one tile block per case) and advance the step
-    counter by ``n_sub`` (block of case 0)."""
-    case, lane = wp.tid()
+    """Add one interval's ledger terms to case ``case`` (the block's lanes over its cells and modes, one block
+    reduction) and, for case 0, advance the step counter by ``n_sub``."""
     nb = wp.block_dim()
     pn = wp.float64(0.0)
     pf = wp.float64(0.0)
@@ -867,21 +886,46 @@ def energy_interval(
     for m in range(lane, mode_power_in.shape[1], nb):
         dw = dw + mode_power_in[case, m, 0]
         dm = dm + mode_power_in[case, m, 1]
-    s_pn = wp.tile_sum(wp.tile(pn))
-    s_pf = wp.tile_sum(wp.tile(pf))
-    s_pz = wp.tile_sum(wp.tile(pz))
-    s_pm = wp.tile_sum(wp.tile(pm))
-    s_dw = wp.tile_sum(wp.tile(dw))
-    s_dm = wp.tile_sum(wp.tile(dm))
-    s_iz = wp.tile_sum(wp.tile(iz))
+    tot = wp.tile_sum(wp.tile(_ledger_vec(dw, dm, pn, pf, pz, pm, iz), preserve_type=True))
     if lane == 0:
-        energy[case, 0] = energy[case, 0] + s_dw[0]
-        energy[case, 1] = energy[case, 1] + s_dm[0]
-        energy[case, 2] = energy[case, 2] + s_pn[0]
-        energy[case, 3] = energy[case, 3] + s_pf[0]
-        energy[case, 4] = energy[case, 4] + s_pz[0]
-        energy[case, 5] = energy[case, 5] + s_pm[0]
+        r = tot[0]
+        for j in range(6):
+            energy[case, j] = energy[case, j] + r[j]
         energy[case, 6] = energy[case, 6] + mode_power_in[case, 0, 2]
-        energy[case, 7] = energy[case, 7] + s_iz[0]
+        energy[case, 7] = energy[case, 7] + r[6]
         if case == 0:
             step[0] = step[0] + wp.int64(n_sub)
+
+
+@wp.kernel
+def close_interval(
+    # Model:
+    cell_case: wp.array[wp.int32],
+    cell_psi: wp.array2d[wp.float64],
+    cell_dpsi: wp.array2d[wp.float64],
+    case_cell_start: wp.array[wp.int32],
+    case_cell_count: wp.array[wp.int32],
+    n_cells: wp.int32,
+    n_sub: wp.int32,
+    # State in:
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    modal_qdd: wp.array2d[wp.float64],
+    cell_int_in: wp.array2d[wp.float64],
+    mode_power_in: wp.array3d[wp.float64],
+    # State (in place):
+    energy: wp.array2d[wp.float64],
+    step: wp.array[wp.int64],
+    # Out:
+    cell_coef_out: wp.array2d[wp.float64],
+):
+    """The two updates after an interval's modal update in one launch (one tile block each; a graph node
+    costs ~5 µs on an H100): blocks ``0 .. n_cells - 1`` the cell predictor of the next interval (as
+    :func:`cell_predictor`), the next ``n_cases`` blocks each case's ledger terms of the interval and the
+    step counter."""
+    b, lane = wp.tid()
+    if b < n_cells:
+        _cell_coefficients(b, lane, cell_case, cell_psi, cell_dpsi, modal_q, modal_qd, modal_qdd, cell_coef_out)
+    else:
+        _interval_ledger(b - n_cells, lane, case_cell_start, case_cell_count, n_sub, cell_int_in, mode_power_in,
+                         energy, step)

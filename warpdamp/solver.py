@@ -386,7 +386,7 @@ class SolverSubcycle:
         self._particles(state, n_steps)
 
     def _interval(self, state: State):
-        from .kernels.subcycle import cell_predictor, energy_interval, modal_interval
+        from .kernels.subcycle import close_interval, modal_interval
 
         m = self.model
         self._particles(state, self.n_sub)
@@ -397,13 +397,12 @@ class SolverSubcycle:
                                 self.propagator, wp.float64(self.n_sub * m.dt), state.step, self._dt, self.cell_int],
                         outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.mode_power],
                         block_dim=32, device=m.device)
-        wp.launch_tiled(energy_interval, dim=[m.n_cases],
-                        inputs=[m.case_cell_start, m.case_cell_count, self.n_sub, self.cell_int, state.mode_power],
-                        outputs=[state.energy, state.step], block_dim=32, device=m.device)
-        if m.n_cells:
-            wp.launch_tiled(cell_predictor, dim=[m.n_cells], inputs=[m.cell_case, m.cell_psi, m.cell_dpsi,
-                            state.modal_q, state.modal_qd, self.modal_qdd], outputs=[self.cell_coef],
-                            block_dim=32, device=m.device)
+        # the next interval's cell predictor and this interval's ledger, one launch
+        wp.launch_tiled(close_interval, dim=[m.n_cells + m.n_cases],
+                        inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_cell_start, m.case_cell_count,
+                                int(m.n_cells), self.n_sub, state.modal_q, state.modal_qd, self.modal_qdd,
+                                self.cell_int, state.mode_power],
+                        outputs=[state.energy, state.step, self.cell_coef], block_dim=32, device=m.device)
 
     def step(self, state: State, n_steps: int = 1):
         """Advance by ``n_steps`` particle steps (a multiple of ``n_sub``)."""
