@@ -55,7 +55,8 @@ for what in "${@:-all}"; do
         [ -f "$tarball" ] || continue
         name=$(basename "$tarball" .tar)
         echo "baseline $name:" | tee -a "$OUT/bench.txt"
-        PYTHONPATH=/tmp/w:/tmp/wdb_$name B=/tmp/base_$name/benchmarks/bench_paper.py T=120 bench --balls 28 --settle 0.05 \
+        # the baseline package timed by this commit's bench_paper.py (its synchronization and options)
+        PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
           --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
       done
     done ;;

@@ -414,7 +414,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
             v_lim = skin / (wp.float64(4.0) * wp.float64(list_steps) * dt)
-            t_start = _clock()
+            t_start = wp.int64(0)
+            if wp.static(clocks):
+                t_start = _clock()
             t_last = t_start
             ck0 = wp.int64(0)
             ck1 = wp.int64(0)
@@ -726,10 +728,12 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})
+        _LAWS.append(law)  # the key holds its id: keep it alive so that the id is not reused
     return _VARIANTS[key]
 
 
 _VARIANTS = {}
+_LAWS = []
 
 
 @wp.kernel

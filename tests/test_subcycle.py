@@ -140,7 +140,8 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
 @pytest.mark.parametrize("lanes", [4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes):
     """The CUDA path of the subcycled kernel (lane groups per particle, contact items by ballots, one thread
-    per item and per particle, shared cell state, block barriers), run on the CPU as blocks of cooperative fibers
+    per item, the lanes' sums per particle, shared cell state, block barriers), run on the CPU as blocks of
+    cooperative fibers
     (``wp.config.enable_cpu_blocks``, the intrinsics emulated by a block-wide exchange), against the
     one-lane kernel: the same contacts summed in another order, so equal to round-off."""
     import warp as wp
@@ -210,7 +211,8 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     """The CUDA kernel keeps the cell state, the contact items and the tile scratch in static shared memory,
     which a block may hold at most 48 KiB of: compiled for sm_90 by NVRTC here (no GPU needed) at the largest
     block of each launch bound the solver picks, its ``.nv.shared`` sections must fit, or every CUDA launch would
-    fail (measured: 45,296-46,928 B)."""
+    fail (measured at b2db789: 45,632 B at 32 threads to 48,464 B at 512, 688 B under the limit: one more
+    double of ``STRIDE`` per particle costs 384 B)."""
     import warp as wp
 
     from warpdamp.kernels.subcycle import subcycle_particles_kernel
@@ -261,7 +263,7 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
 def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
     """The particle kernel's cos and sin of the cell tilt ``th0 + d`` from those of ``th0`` (the angle sum with
     the series of ``d``, or directly for ``|d| >= 0.01``) against NumPy's, for tilts up to 0.3 rad and steps
-    across the switch: within a few units in the last place."""
+    across the switch: within a few units in the last place (CUDA's cos and sin are within 2 ulp)."""
     import warp as wp
 
     from warpdamp.kernels.subcycle import _tilt
@@ -281,5 +283,6 @@ def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
     wp.launch(tilt, dim=400, inputs=[wp.array(th0, dtype=wp.float64, device=device),
                                      wp.array(d, dtype=wp.float64, device=device)], outputs=[out], device=device)
     got = out.numpy()
-    np.testing.assert_allclose(got[:, 0], np.cos(th0 + d), rtol=0, atol=4e-16)
-    np.testing.assert_allclose(got[:, 1], np.sin(th0 + d), rtol=0, atol=4e-16)
+    tol = 4e-16 if wp.get_device(device).is_cpu else 6e-16
+    np.testing.assert_allclose(got[:, 0], np.cos(th0 + d), rtol=0, atol=tol)
+    np.testing.assert_allclose(got[:, 1], np.sin(th0 + d), rtol=0, atol=tol)
