@@ -2,9 +2,9 @@
 
 The beam is advanced once per coupling interval of ``n_sub`` particle steps:
 
-1. ``cell_predictor``: each cell's heave and tilt over the coming interval as the Taylor polynomial of the
-   modal state at its start, ``w(tau) = w + w_d tau + w_dd tau^2 / 2`` (and the same for theta), with the
-   modal accelerations from the modal equations under the latest cell loads;
+1. the cell predictor (the first blocks of ``close_interval``): each cell's heave and tilt over the coming
+   interval as the Taylor polynomial of the modal state at its start, ``w(tau) = w + w_d tau + w_dd tau^2 / 2``
+   (and the same for theta), with the modal accelerations from the modal equations under the latest cell loads;
 2. ``subcycle_particles``: ``n_sub`` RK4 steps of all particles of a cell against that motion inside one
    launch, one thread block per cell; it returns the cell's interval integrals of its reactions and
    dissipated powers;
@@ -835,25 +835,6 @@ def _cell_coefficients(
             wp.tile_store(cell_coef_out[c], tot, offset=3 * j + r)
 
 
-@wp.kernel
-def cell_predictor(
-    # Model:
-    cell_case: wp.array[wp.int32],
-    cell_psi: wp.array2d[wp.float64],
-    cell_dpsi: wp.array2d[wp.float64],
-    # State in:
-    modal_q: wp.array2d[wp.float64],
-    modal_qd: wp.array2d[wp.float64],
-    modal_qdd: wp.array2d[wp.float64],
-    # Out:
-    cell_coef_out: wp.array2d[wp.float64],
-):
-    """Heave and tilt of each cell and their first two rates from the modal state (one tile block per
-    cell, lanes over the modes): ``(w, w_d, w_dd, theta, theta_d, theta_dd)``."""
-    c, lane = wp.tid()
-    _cell_coefficients(c, lane, cell_case, cell_psi, cell_dpsi, modal_q, modal_qd, modal_qdd, cell_coef_out)
-
-
 _ledger_vec = wp.types.vector(length=7, dtype=wp.float64)
 
 
@@ -924,9 +905,10 @@ def close_interval(
     cell_coef_out: wp.array2d[wp.float64],
 ):
     """The two updates after an interval's modal update in one launch (one tile block each; a graph node
-    costs ~5 µs on an H100): blocks ``0 .. n_cells - 1`` the cell predictor of the next interval (as
-    :func:`cell_predictor`), the next ``n_cases`` blocks each case's ledger terms of the interval and the
-    step counter."""
+    costs ~5 µs on an H100): blocks ``0 .. n_cells - 1`` each cell's predictor of the next interval
+    (``cell_coef_out[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` from the modal state), the next
+    ``n_cases`` blocks each case's ledger terms of the interval and the step counter. Launched over the
+    first ``n_cells`` blocks only, it is the predictor alone (``SolverSubcycle.initialize``)."""
     b, lane = wp.tid()
     if b < n_cells:
         _cell_coefficients(b, lane, cell_case, cell_psi, cell_dpsi, modal_q, modal_qd, modal_qdd, cell_coef_out)

@@ -338,8 +338,6 @@ class SolverSubcycle:
 
     def initialize(self, state: State):
         """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
-        from .kernels.subcycle import cell_predictor
-
         m = self.model
         h = m.host
         self.evaluate(state)
@@ -358,9 +356,7 @@ class SolverSubcycle:
         qdd = (h["drive_psi"] * f[:, None] + load) / ms - 2 * ze * om * qd - om**2 * q
         self.modal_qdd.assign(qdd)
         if m.n_cells:
-            wp.launch_tiled(cell_predictor, dim=[m.n_cells], inputs=[m.cell_case, m.cell_psi, m.cell_dpsi,
-                            state.modal_q, state.modal_qd, self.modal_qdd], outputs=[self.cell_coef],
-                            block_dim=32, device=m.device)
+            self._close(state, m.n_cells)  # the predictor blocks alone
         # load the particle kernel for its block size outside any graph capture: zero steps leave the
         # state as it is
         self._particles(state, 0)
@@ -386,7 +382,7 @@ class SolverSubcycle:
         self._particles(state, n_steps)
 
     def _interval(self, state: State):
-        from .kernels.subcycle import close_interval, modal_interval
+        from .kernels.subcycle import modal_interval
 
         m = self.model
         self._particles(state, self.n_sub)
@@ -397,8 +393,14 @@ class SolverSubcycle:
                                 self.propagator, wp.float64(self.n_sub * m.dt), state.step, self._dt, self.cell_int],
                         outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.mode_power],
                         block_dim=32, device=m.device)
-        # the next interval's cell predictor and this interval's ledger, one launch
-        wp.launch_tiled(close_interval, dim=[m.n_cells + m.n_cases],
+        self._close(state, m.n_cells + m.n_cases)  # the next interval's cell predictor and this one's ledger
+
+    def _close(self, state: State, n_blocks: int):
+        """``close_interval`` over its first ``n_blocks`` blocks (cells, then cases)."""
+        from .kernels.subcycle import close_interval
+
+        m = self.model
+        wp.launch_tiled(close_interval, dim=[n_blocks],
                         inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_cell_start, m.case_cell_count,
                                 int(m.n_cells), self.n_sub, state.modal_q, state.modal_qd, self.modal_qdd,
                                 self.cell_int, state.mode_power],
