@@ -49,7 +49,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     if coupling == "subcycle":
         # (the profiling keyword only when asked: gpu_run.sh ab times older packages with this script)
         solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks,
-                                contact_precision=contact_precision, **({"phase_clocks": True} if phase_clocks else {}))
+                                contact_precision=contact_precision,
+                                **({"phase_clocks": True} if phase_clocks else {}))
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
