@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|trace|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -131,6 +131,29 @@ for what in "${@:-all}"; do
   quicktests)
     timeout 200 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" 2>&1 | tail -15 | tee "$OUT/pytest_cuda.txt" ;;
+  esac
+  case $what in
+  nsub)
+    # the coupling interval's fixed cost: one case at 10, 20 and 40 particle steps per beam update
+    for n in 10 20 40; do
+      T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps $n --variants 8:float64:1
+    done ;;
+  esac
+  case $what in
+  ncu)
+    # Nsight Compute on one particle-kernel launch of a driven bed (where installed): stall reasons and the
+    # executed instructions per SASS line
+    NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+    if [ -n "$NCU" ]; then
+      timeout 300 "$NCU" --kernel-name regex:subcycle_particles --launch-skip 5600 --launch-count 1 --set full \
+        --import-source yes -f -o "$OUT/ncu" python3 "$B" --device cuda:0 --balls 28 --settle 0.05 --pre-drive 0.01 \
+        --sim-time 0.004 --subcycle-steps 10 --variants 8:float64:1 > "$OUT/ncu_run.txt" 2>&1
+      "$NCU" --import "$OUT/ncu.ncu-rep" --page details > "$OUT/ncu_details.txt" 2>&1
+      "$NCU" --import "$OUT/ncu.ncu-rep" --page source --csv --print-source sass > "$OUT/ncu_sass.csv" 2>&1
+      head -c 20000 "$OUT/ncu_details.txt"
+    else
+      echo "no ncu here"
+    fi ;;
   esac
   case $what in
   converge)
