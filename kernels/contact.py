@@ -15,11 +15,24 @@ wp.set_module_options({"enable_backward": False})
 _ZERO = wp.constant(wp.float64(0.0))
 _HALF = wp.constant(wp.float64(0.5))
 _ONE = wp.constant(wp.float64(1.0))
+_FIFTH = wp.constant(wp.float64(0.2))
+_TWO_FIFTHS = wp.constant(wp.float64(0.4))
 
 
+# Roots and reciprocals of the contact law on CUDA: a float32 approximation (PTX ``.approx``, ~2^-22) refined by
+# two Newton steps in float64 (within 2 ulp for arguments in float32's normal range, ~1e-38 .. 3e38, which every
+# radius, mass, overlap and squared distance of a contact is in). Unlike CUDA's correctly rounded ``sqrt`` and
+# division they have no slow path, so no branch and reconvergence point on the contact's chain of dependent work.
 _RSQRT = """
 #if defined(__CUDA_ARCH__)
-return ::rsqrt(x);
+float f = (float)x;
+float r;
+asm("rsqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(f));
+double y = (double)r;
+double e = fma(-x * y, y, 1.0);
+y = fma(0.5 * y, e, y);
+e = fma(-x * y, y, 1.0);
+return fma(0.5 * y, e, y);
 #else
 return 1.0 / ::sqrt(x);
 #endif
@@ -28,8 +41,73 @@ return 1.0 / ::sqrt(x);
 
 @wp.func_native(_RSQRT)
 def rsqrt(x: wp.float64) -> wp.float64:
-    """``1 / sqrt(x)`` (CUDA's ``rsqrt``, within 1 ulp: one operation on the contact's chain of dependent
-    work instead of a square root and a division)."""
+    """``1 / sqrt(x)`` for ``x`` in float32's normal range (within 2 ulp on CUDA: see the note above)."""
+    ...
+
+
+_SQRT_BY = """
+#if defined(__CUDA_ARCH__)
+double s = x * y;
+return fma(0.5 * y, fma(-s, s, x), s);
+#else
+return ::sqrt(x);
+#endif
+"""
+
+
+@wp.func_native(_SQRT_BY)
+def sqrt_by(x: wp.float64, y: wp.float64) -> wp.float64:
+    """``sqrt(x)`` given ``y = rsqrt(x)``: on CUDA ``x y`` corrected by the exactly computed residual (one Newton
+    step: within 0.5 ulp but for rare ties; the overlap ``r_i + r_j - |d|`` cancels, so its distance is
+    rounded this well), on the CPU the correctly rounded square root."""
+    ...
+
+
+_RQRT = """
+#if defined(__CUDA_ARCH__)
+float f = (float)x;
+float r;
+asm("sqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(f));
+asm("rsqrt.approx.ftz.f32 %0, %0;" : "+f"(r));
+double u = (double)r;
+double u2 = u * u;
+double e = fma(-x * u2, u2, 1.0);
+u = fma(0.25 * u, e, u);
+u2 = u * u;
+e = fma(-x * u2, u2, 1.0);
+return fma(0.25 * u, e, u);
+#else
+return 1.0 / ::sqrt(::sqrt(x));
+#endif
+"""
+
+
+@wp.func_native(_RQRT)
+def rqrt(x: wp.float64) -> wp.float64:
+    """``x^(-1/4)`` for ``x`` in float32's normal range (within 2 ulp on CUDA): the overlap's roots of the Tsuji
+    law, ``delta^(1/2) = delta u^2`` and ``delta^(1/4) = delta^(1/2) u``, from one chain."""
+    ...
+
+
+_RCP = """
+#if defined(__CUDA_ARCH__)
+float f = (float)x;
+float r;
+asm("rcp.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(f));
+double y = (double)r;
+double e = fma(-x, y, 1.0);
+y = fma(y, e, y);
+e = fma(-x, y, 1.0);
+return fma(y, e, y);
+#else
+return 1.0 / x;
+#endif
+"""
+
+
+@wp.func_native(_RCP)
+def recip(x: wp.float64) -> wp.float64:
+    """``1 / x`` for ``|x|`` in float32's normal range (within 2 ulp on CUDA)."""
     ...
 
 
@@ -53,14 +131,20 @@ def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.fl
 
     Coulomb sliding ``-mu |F_n| v_t/|v_t|``, regularised at vanishing slip by a viscous law of rate
     ``rate`` [1/s]: ``|F_t| = min(mu F_n, m_eff rate |v_t|)``, so that a slip below
-    ``mu F_n / (m_eff rate)`` is damped out smoothly instead of chattering.
+    ``mu F_n / (m_eff rate)`` is damped out smoothly instead of chattering: the force is
+    ``-min(mu F_n / |v_t|, m_eff rate) v_t``.
     """
-    s2 = wp.dot(v_t, v_t)
-    if s2 <= wp.float64(1.0e-60):
-        return wp.vec3d(_ZERO, _ZERO, _ZERO)
-    inv = rsqrt(s2)
-    ft = wp.min(mu * fn, m_eff * rate * (s2 * inv))
-    return v_t * (-ft * inv)
+    # |v_t| from its square floored at 1e-30 m^2/s^2 (1e-15 m/s, far inside the viscous branch, where the force is
+    # m_eff rate v_t whatever the floor), so that a vanishing slip needs no branch
+    inv = rsqrt(wp.max(wp.dot(v_t, v_t), wp.float64(1.0e-30)))
+    return v_t * (-wp.min(mu * fn * inv, m_eff * rate))
+
+
+@wp.func
+def tsuji_force_roots(delta: wp.float64, sq: wp.float64, q: wp.float64, delta_dot: wp.float64, kn: wp.float64,
+                      eta: wp.float64):
+    """:func:`tsuji_normal_force` given the overlap's roots ``sq = delta^(1/2)`` and ``q = delta^(1/4)``."""
+    return wp.max(kn * delta * sq + eta * q * delta_dot, _ZERO)
 
 
 @wp.func
@@ -88,24 +172,32 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
         return z, z, z, _ZERO, _ZERO, _ZERO
-    # the overlap from the correctly rounded distance (it cancels: reach - dist ~ 1e-8 m against 2.5e-3 m); the
-    # normal from the reciprocal square root, which runs beside it instead of after it
-    delta = reach - wp.sqrt(dist2)
-    n = d * rsqrt(dist2)
-    m_star = mi * mj / (mi + mj)
-    kn = kn_factor * wp.sqrt(ri * rj / reach)
-    eta = alpha * wp.sqrt(m_star * kn)
+    # the overlap from the distance rounded as a square root is (it cancels: reach - dist ~ 1e-8 m against
+    # 2.5e-3 m) and the normal from the reciprocal square root, both from one chain
+    inv = rsqrt(dist2)
+    delta = reach - sqrt_by(dist2, inv)
+    if delta <= _ZERO:  # dist2 just under reach^2 whose root rounds to reach
+        return z, z, z, _ZERO, _ZERO, _ZERO
+    n = d * inv
+    m_star = mi * mj * recip(mi + mj)
+    rr = ri * rj
+    kn = kn_factor * rr * rsqrt(rr * reach)  # kn_factor sqrt(ri rj / reach)
+    mk = m_star * kn
+    eta = alpha * mk * rsqrt(mk)
+    u = rqrt(delta)
+    sq = delta * u * u
     ai = ri - _HALF * delta
     aj = rj - _HALF * delta
     v_rel = vi - vj + wp.cross(ai * wi + aj * wj, n)
     delta_dot = wp.dot(v_rel, n)
-    fn = tsuji_normal_force(delta, delta_dot, kn, eta)
+    fe = kn * delta * sq  # the elastic part k_n delta^(3/2)
+    fn = tsuji_force_roots(delta, sq, sq * u, delta_dot, kn, eta)
     v_t = v_rel - delta_dot * n
     ft = coulomb_friction(v_t, fn, mu, m_star, rate)
     fc = ft - fn * n
-    pn = _HALF * (fn - kn * delta * wp.sqrt(delta)) * delta_dot
+    pn = _HALF * (fn - fe) * delta_dot
     pf = -_HALF * wp.dot(ft, v_t)
-    return fc, wp.cross(ai * n, fc), wp.cross(aj * n, fc), pn, pf, _HALF * elastic_energy(delta, kn)
+    return fc, wp.cross(ai * n, fc), wp.cross(aj * n, fc), pn, pf, _FIFTH * fe * delta
 
 
 @wp.func
@@ -132,22 +224,26 @@ def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
     delta = ri - gap
     if delta <= _ZERO:
         return z, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
-    kw = kn_factor * wp.sqrt(ri)
-    eta = alpha * wp.sqrt(mi * kw)
+    kw = kn_factor * ri * rsqrt(ri)  # kn_factor sqrt(ri)
+    mk = mi * kw
+    eta = alpha * mk * rsqrt(mk)
+    u = rqrt(delta)
+    sq = delta * u * u
+    fe = kw * delta * sq  # the elastic part k_n delta^(3/2)
     n = rotate_x(normal, cs, sn)
     arm = rel + gap * n  # contact point relative to the cell centre
     v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
     v_rel = vi + wp.cross(gap * wi, n) - v_wall
     delta_dot = wp.dot(v_rel, n)
-    fn = tsuji_normal_force(delta, delta_dot, kw, eta)
+    fn = tsuji_force_roots(delta, sq, sq * u, delta_dot, kw, eta)
     v_t = v_rel - delta_dot * n
     ft = coulomb_friction(v_t, fn, mu, mi, rate)
     fc = ft - fn * n
     # reaction on the cell: -fc at the contact point
     fz = -fc[2]
     mx = -(arm[1] * fc[2] - arm[2] * fc[1])
-    pn = (fn - kw * delta * wp.sqrt(delta)) * delta_dot
-    return fc, wp.cross(gap * n, fc), fz, mx, pn, -wp.dot(ft, v_t), elastic_energy(delta, kw)
+    pn = (fn - fe) * delta_dot
+    return fc, wp.cross(gap * n, fc), fz, mx, pn, -wp.dot(ft, v_t), _TWO_FIFTHS * fe * delta
 
 
 def particle_forces_kernel(law):
