@@ -160,6 +160,7 @@ _vec6d = wp.types.vector(length=6, dtype=wp.float64)
 _GROUP_SUM = """
 wp::vec_t<6, wp::float64> r = v;
 #if defined(__CUDA_ARCH__)
+#pragma unroll
 for (int o = lanes >> 1; o > 0; o >>= 1) {
 #pragma unroll
     for (int k = 0; k < 6; ++k) r[k] += __shfl_xor_sync(0xffffffffu, r[k], o);
@@ -318,7 +319,7 @@ def stage_c(s: wp.int32):
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
-                              phase_clocks: bool = False, law=None):
+                              phase_clocks: bool = False, law=None, lanes: int | None = None):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
@@ -327,11 +328,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     per phase of each launch to its ``clock_out`` (see ``CLOCK_COLUMNS``); the others leave it untouched.
     ``law``, for profiling only, replaces the contact law by another object with ``pair_contact`` and
     ``wall_contact_cs`` of the same signatures (``benchmarks/profile_subcycle.py`` times a law that does no
-    contact arithmetic)."""
+    contact arithmetic). ``lanes`` compiles the threads per particle in (the launch's ``lanes`` must then equal it:
+    the group sums and the group indexing then have constant trip counts and shifts); None takes the launch's."""
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
-    key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law))
+    if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
+        raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
+    key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
+           0 if lanes is None else int(lanes))
     clocks = bool(phase_clocks)
+    fixed_lanes = key[5]
     if law is None:
         law = contact if contact_precision == "float64" else contact_f32
     pair_contact = law.pair_contact
@@ -387,16 +393,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ``cell_int_out`` (the layout of ``State.cell_load``), for the recorder.
             """
             c, local = wp.tid()
-            groups = wp.block_dim() / lanes
-            g = local / lanes
-            sub = local - g * lanes
+            ln = lanes
+            if wp.static(fixed_lanes > 0):
+                ln = wp.static(max(fixed_lanes, 1))
+            groups = wp.block_dim() / ln
+            g = local / ln
+            sub = local - g * ln
             case = cell_case[c]
             start = cell_particle_start[c]
             count = cell_particle_count[c]
             n_planes = plane_offset.shape[0]
             n_cand = count + n_planes
             p_end = ((count + groups - 1) / groups) * groups  # the same trip count for every lane of the block
-            n_it = (n_cand + lanes - 1) / lanes
+            n_it = (n_cand + ln - 1) / ln
             kpp = case_contact[case, 0]
             kpw = case_contact[case, 1]
             a_pp = case_contact[case, 2]
@@ -474,9 +483,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     for p in range(g, p_end, groups):
                         n_pack = wp.int32(0)
                         for it in range(n_it):
-                            k = it * lanes + sub
+                            k = it * ln + sub
                             kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
-                            bits_o, bits_i, bits_w = _kind_ballots(kind, lanes)
+                            bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
                             n_pack = (n_pack + _popc_below(bits_o, 32) + _P1 * _popc_below(bits_i, 32)
                                       + _P2 * _popc_below(bits_w, 32))
                         if p < count and sub == 0:
@@ -511,9 +520,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         run_i = wp.int32(0)
                         run_w = wp.int32(0)
                         for it in range(n_it):
-                            k = it * lanes + sub
+                            k = it * ln + sub
                             kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
-                            bits_o, bits_i, bits_w = _kind_ballots(kind, lanes)
+                            bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
                             slot = _ITEM_CAP
                             base = 0
                             if kind == 1:
@@ -629,7 +638,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             e_in = off / _P1
                             e_own = off % _P1 - n_in
                             e_w = _shared_i32(_OFFW_BASE + p, 0, 0) - n_in - n_own
-                            for j in range(sub, n_in + n_own + npk / _P2, lanes):
+                            for j in range(sub, n_in + n_own + npk / _P2, ln):
                                 if j < n_in:
                                     if e_in + j < _ITEM_CAP:
                                         it = _shared_i32(_IN_BASE + e_in + j, 0, 0)
@@ -645,8 +654,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         ib = _ITEM_BASE + e * _ITEM_STRIDE
                                         f = f + _sh_vec(ib)
                                         tq = tq + _sh_vec(ib + 3)
-                        if lanes > 1:
-                            ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), lanes)
+                        if ln > 1:
+                            ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
                             f = wp.vec3d(ft[0], ft[1], ft[2])
                             tq = wp.vec3d(ft[3], ft[4], ft[5])
                         if p >= count or sub != 0:

@@ -280,7 +280,7 @@ class SolverSubcycle:
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks,
-                                                 law)
+                                                 law, lanes=self.lanes)
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
