@@ -24,7 +24,7 @@ import numpy as np
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
-          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None):
+          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str = "items"):
     import warp as wp
 
     import warpdamp
@@ -50,7 +50,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         # (the profiling keyword only when asked: gpu_run.sh ab times older packages with this script)
         solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks,
                                 contact_precision=contact_precision,
-                                **({"phase_clocks": True} if phase_clocks else {}))
+                                **({"phase_clocks": True} if phase_clocks else {}),
+                                **({"layout": layout} if layout != "items" else {}))
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
@@ -96,7 +97,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "wall_s": wall, "cuda_graph": bool(graph and dev.is_cuda), "coupling": coupling,
         "subcycle_steps": n_sub if coupling == "subcycle" else None,
         "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
-        "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"), "samples_per_graph": rows,
+        "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"),
+        "layout": getattr(solver, "layout", "items") if coupling == "subcycle" else None, "samples_per_graph": rows,
         "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
         "us_per_step": wall / steps * 1e6,
         "block_wall_s": np.diff([0.0] + block_ends).tolist(),
@@ -174,23 +176,27 @@ def main(argv=None):
     p.add_argument("--trace", help="write a chrome trace of the timed part's CUDA kernels here (needs PyTorch) "
                    "and print the device time per kernel")
     p.add_argument("--json", help="append the result as a JSON line to this file")
-    p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[,...] "
-                   "(e.g. 8:float64:1,4:float32:16); --cases, --lanes and --contact-precision are then ignored")
+    p.add_argument("--layout", default="items", choices=("items", "owner"),
+                   help="contact layout of the subcycled kernel (SolverSubcycle's layout)")
+    p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT][,...] "
+                   "(e.g. 8:float64:1,4:float32:16:owner); --cases, --lanes, --contact-precision and --layout are "
+                   "then ignored")
     a = p.parse_args(argv)
     if a.variants:
         for v in a.variants.split(","):
-            lanes, prec, cases = v.split(":")
+            lanes, prec, cases, *rest = v.split(":")
             _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
                              record_rate=a.record_rate,
                              coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
-                             pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace))
+                             pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
+                             layout=rest[0] if rest else "items"))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
-              phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace)
+              phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout)
     _report(a, r)
     return 0
 
@@ -199,7 +205,7 @@ def _report(a, r):
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
-             f"min blocks {r['min_blocks']}, contact {r['contact_precision']})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
+             f"min blocks {r['min_blocks']}, contact {r['contact_precision']}, layout {r.get('layout')})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
     print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive: "
           f"{r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step (blocks: " + ", ".join(f"{b:.3f}" for b in r["block_wall_s"]) + " s)")

@@ -69,6 +69,9 @@ _IN_BASE = wp.constant(ITEM_CAPACITY)
 _NP_BASE = wp.constant(2 * ITEM_CAPACITY)
 _OFF_BASE = wp.constant(2 * ITEM_CAPACITY + MAX_CELL_PARTICLES)
 _OFFW_BASE = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+#: the owner layout's per-particle candidate lists share the item region of the shared ints, their counts follow
+_LIST_INTS = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+_LIST_COUNT = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
 _P1 = wp.constant(2048)
 _P2 = wp.constant(2048 * 2048)
 
@@ -309,6 +312,46 @@ def _tilt(cs0: wp.float64, sn0: wp.float64, th0: wp.float64, d: wp.float64):
 
 
 @wp.func
+def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
+             h6: wp.float64, dt: wp.float64, gravity: wp.vec3d):
+    """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
+    ``f`` [N] and torque ``tq`` [N m]: its next stage state into buffer ``wr`` (and, at the last stage, the new
+    base state, the RK4 sums cleared); returns the velocity written [m/s]."""
+    zero = wp.float64(0.0)
+    zv = wp.vec3d(zero, zero, zero)
+    dq = _sh_vec(bp + rd + 3)
+    dqd = f * _sh(bp + 39) + gravity
+    dw = tq * _sh(bp + 38)
+    aq = _sh_vec(bp + 27) + b * dq
+    aqd = _sh_vec(bp + 30) + b * dqd
+    aw = _sh_vec(bp + 33) + b * dw
+    v = zv
+    if s < 3:
+        cn = rk4_next_c(s) * dt
+        v = _sh_vec(bp + 21) + cn * dqd
+        _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
+        _sh_set_vec(bp + wr + 3, v)
+        _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
+        _sh_set_vec(bp + 27, aq)
+        _sh_set_vec(bp + 30, aqd)
+        _sh_set_vec(bp + 33, aw)
+    else:
+        qn = _sh_vec(bp + 18) + h6 * aq
+        v = _sh_vec(bp + 21) + h6 * aqd
+        wn = _sh_vec(bp + 24) + h6 * aw
+        _sh_set_vec(bp + wr, qn)
+        _sh_set_vec(bp + wr + 3, v)
+        _sh_set_vec(bp + wr + 6, wn)
+        _sh_set_vec(bp + 18, qn)
+        _sh_set_vec(bp + 21, v)
+        _sh_set_vec(bp + 24, wn)
+        _sh_set_vec(bp + 27, zv)
+        _sh_set_vec(bp + 30, zv)
+        _sh_set_vec(bp + 33, zv)
+    return v
+
+
+@wp.func
 def stage_c(s: wp.int32):
     """RK4 stage times as fractions of dt: (0, 1/2, 1/2, 1)."""
     if s == 0:
@@ -319,7 +362,7 @@ def stage_c(s: wp.int32):
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
-                              phase_clocks: bool = False, law=None, lanes: int | None = None):
+                              phase_clocks: bool = False, law=None, lanes: int | None = None, layout: str = "items"):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
@@ -329,13 +372,20 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     ``law``, for profiling only, replaces the contact law by another object with ``pair_contact`` and
     ``wall_contact_cs`` of the same signatures (``benchmarks/profile_subcycle.py`` times a law that does no
     contact arithmetic). ``lanes`` compiles the threads per particle in (the launch's ``lanes`` must then equal it:
-    the group sums and the group indexing then have constant trip counts and shifts); None takes the launch's."""
+    the group sums and the group indexing then have constant trip counts and shifts); None takes the launch's.
+    ``layout`` "items" evaluates every pair of cell mates once as a contact item and sums the items per particle
+    after a barrier; "owner" has each particle's group evaluate its own candidates (pairs from both sides) and
+    advance the particle in the same phase: one barrier per stage and a one-pass list rebuild for twice the pair
+    evaluations."""
+    if layout not in ("items", "owner"):
+        raise ValueError(f"layout must be items or owner, got {layout!r}")
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
         raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
     key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
-           0 if lanes is None else int(lanes))
+           0 if lanes is None else int(lanes), layout)
+    owner = layout == "owner"
     clocks = bool(phase_clocks)
     fixed_lanes = key[5]
     if law is None:
@@ -406,6 +456,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             n_cand = count + n_planes
             p_end = ((count + groups - 1) / groups) * groups  # the same trip count for every lane of the block
             n_it = (n_cand + ln - 1) / ln
+            # the owner layout's candidate lists: particle p's at p * lcap (the item region of the shared ints)
+            lcap = wp.min(_LIST_INTS / wp.max(count, 1), _CODE)
             kpp = case_contact[case, 0]
             kpw = case_contact[case, 1]
             a_pp = case_contact[case, 2]
@@ -478,79 +530,97 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     w0 = cw + (cwd + half * cwdd * tau0) * tau0
                     # the tilt at the step start is that of its first stage (the same tau)
                     cs0, sn0 = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau0) * tau0)
-                    # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
-                    # below it) and planes, packed
-                    for p in range(g, p_end, groups):
-                        n_pack = wp.int32(0)
-                        for it in range(n_it):
-                            k = it * ln + sub
-                            kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
-                            bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
-                            n_pack = (n_pack + _popc_below(bits_o, 32) + _P1 * _popc_below(bits_i, 32)
-                                      + _P2 * _popc_below(bits_w, 32))
-                        if p < count and sub == 0:
-                            _shared_i32(_NP_BASE + p, n_pack, 1)
-                    block_sync()
-                    # pass 2: first entries of each particle, and its candidates again, into place
-                    total = wp.int32(0)
-                    for j in range(count):
-                        total = total + _shared_i32(_NP_BASE + j, 0, 0)
-                    n_pairs = total % _P1
-                    # the plane items start at a warp boundary, so that no warp runs both contact laws
-                    wall_base = n_pairs
-                    if wp.block_dim() > 1:
-                        wall_base = ((n_pairs + 31) / 32) * 32
-                    n_items = wall_base + total / _P2
-                    if n_items > _ITEM_CAP:
-                        if local == 0:
-                            wp.atomic_add(flag_out, 1, 1)
-                        n_items = _ITEM_CAP
-                    for p in range(g, p_end, groups):
-                        before = wp.int32(0)
-                        if p < count:
-                            for j in range(p):
-                                before = before + _shared_i32(_NP_BASE + j, 0, 0)
-                        own0 = before % _P1
-                        in0 = (before / _P1) % _P1
-                        wall0 = wall_base + before / _P2
-                        if p < count and sub == 0:
-                            _shared_i32(_OFF_BASE + p, own0 + _P1 * in0, 1)
-                            _shared_i32(_OFFW_BASE + p, wall0, 1)
-                        run_o = wp.int32(0)
-                        run_i = wp.int32(0)
-                        run_w = wp.int32(0)
-                        for it in range(n_it):
-                            k = it * ln + sub
-                            kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
-                            bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
-                            slot = _ITEM_CAP
-                            base = 0
-                            if kind == 1:
-                                slot = own0 + run_o + _popc_below(bits_o, sub)
-                            elif kind == 3:
-                                slot = in0 + run_i + _popc_below(bits_i, sub)
-                                base = _IN_BASE
-                            elif kind == 2:
-                                slot = wall0 + run_w + _popc_below(bits_w, sub)
-                            if slot < _ITEM_CAP:
-                                _shared_i32(base + slot, p * _CODE + k, 1)
-                            run_o = run_o + _popc_below(bits_o, 32)
-                            run_i = run_i + _popc_below(bits_i, 32)
-                            run_w = run_w + _popc_below(bits_w, 32)
-                    block_sync()
-                    # pass 3: each incoming entry (p, k < p) becomes the index of the item (k, p)
-                    for e in range(local, wp.min(n_pairs, _ITEM_CAP), wp.block_dim()):
-                        code = _shared_i32(_IN_BASE + e, 0, 0)
-                        p = code / _CODE
-                        k = code - p * _CODE
-                        o = _shared_i32(_OFF_BASE + k, 0, 0) % _P1
-                        o1 = wp.min(o + _shared_i32(_NP_BASE + k, 0, 0) % _P1, _ITEM_CAP)
-                        found = wp.int32(-1)
-                        for it in range(o, o1):
-                            if _shared_i32(it, 0, 0) == k * _CODE + p:
-                                found = it
-                        _shared_i32(_IN_BASE + e, found, 1)
-                    block_sync()
+                    if wp.static(owner):
+                        # each particle's cell mates and planes within the skin, in candidate order
+                        for p in range(g, p_end, groups):
+                            n_list = wp.int32(0)
+                            for it in range(n_it):
+                                k = it * ln + sub
+                                kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
+                                bits = _group_ballot(wp.min(kind, 1), ln)
+                                slot = n_list + _popc_below(bits, sub)
+                                if kind != 0 and slot < lcap:
+                                    _shared_i32(p * lcap + slot, k, 1)
+                                n_list = n_list + _popc_below(bits, 32)
+                            if p < count and sub == 0:
+                                if n_list > lcap:
+                                    wp.atomic_add(flag_out, 1, 1)
+                                _shared_i32(_LIST_COUNT + p, wp.min(n_list, lcap), 1)
+                        block_sync()
+                    else:
+                        # pass 1: each particle's numbers of own pairs (mates above it), incoming pairs (mates
+                        # below it) and planes, packed
+                        for p in range(g, p_end, groups):
+                            n_pack = wp.int32(0)
+                            for it in range(n_it):
+                                k = it * ln + sub
+                                kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
+                                bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
+                                n_pack = (n_pack + _popc_below(bits_o, 32) + _P1 * _popc_below(bits_i, 32)
+                                          + _P2 * _popc_below(bits_w, 32))
+                            if p < count and sub == 0:
+                                _shared_i32(_NP_BASE + p, n_pack, 1)
+                        block_sync()
+                        # pass 2: first entries of each particle, and its candidates again, into place
+                        total = wp.int32(0)
+                        for j in range(count):
+                            total = total + _shared_i32(_NP_BASE + j, 0, 0)
+                        n_pairs = total % _P1
+                        # the plane items start at a warp boundary, so that no warp runs both contact laws
+                        wall_base = n_pairs
+                        if wp.block_dim() > 1:
+                            wall_base = ((n_pairs + 31) / 32) * 32
+                        n_items = wall_base + total / _P2
+                        if n_items > _ITEM_CAP:
+                            if local == 0:
+                                wp.atomic_add(flag_out, 1, 1)
+                            n_items = _ITEM_CAP
+                        for p in range(g, p_end, groups):
+                            before = wp.int32(0)
+                            if p < count:
+                                for j in range(p):
+                                    before = before + _shared_i32(_NP_BASE + j, 0, 0)
+                            own0 = before % _P1
+                            in0 = (before / _P1) % _P1
+                            wall0 = wall_base + before / _P2
+                            if p < count and sub == 0:
+                                _shared_i32(_OFF_BASE + p, own0 + _P1 * in0, 1)
+                                _shared_i32(_OFFW_BASE + p, wall0, 1)
+                            run_o = wp.int32(0)
+                            run_i = wp.int32(0)
+                            run_w = wp.int32(0)
+                            for it in range(n_it):
+                                k = it * ln + sub
+                                kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
+                                bits_o, bits_i, bits_w = _kind_ballots(kind, ln)
+                                slot = _ITEM_CAP
+                                base = 0
+                                if kind == 1:
+                                    slot = own0 + run_o + _popc_below(bits_o, sub)
+                                elif kind == 3:
+                                    slot = in0 + run_i + _popc_below(bits_i, sub)
+                                    base = _IN_BASE
+                                elif kind == 2:
+                                    slot = wall0 + run_w + _popc_below(bits_w, sub)
+                                if slot < _ITEM_CAP:
+                                    _shared_i32(base + slot, p * _CODE + k, 1)
+                                run_o = run_o + _popc_below(bits_o, 32)
+                                run_i = run_i + _popc_below(bits_i, 32)
+                                run_w = run_w + _popc_below(bits_w, 32)
+                        block_sync()
+                        # pass 3: each incoming entry (p, k < p) becomes the index of the item (k, p)
+                        for e in range(local, wp.min(n_pairs, _ITEM_CAP), wp.block_dim()):
+                            code = _shared_i32(_IN_BASE + e, 0, 0)
+                            p = code / _CODE
+                            k = code - p * _CODE
+                            o = _shared_i32(_OFF_BASE + k, 0, 0) % _P1
+                            o1 = wp.min(o + _shared_i32(_NP_BASE + k, 0, 0) % _P1, _ITEM_CAP)
+                            found = wp.int32(-1)
+                            for it in range(o, o1):
+                                if _shared_i32(it, 0, 0) == k * _CODE + p:
+                                    found = it
+                            _shared_i32(_IN_BASE + e, found, 1)
+                        block_sync()
                     if wp.static(clocks):
                         t_now = _clock()
                         ck1 = ck1 + (t_now - t_last)
@@ -572,132 +642,163 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     # the stage reads one state buffer and its owners write the next stage into the other
                     rd = (s % 2) * 9
                     wr = 9 - rd
-                    # every thread evaluates whole contact items: a pair's force on its first particle and
-                    # both particles' torques, or a plane's force and torque on its particle
-                    for it in range(local, n_items, wp.block_dim()):
-                        if it >= n_pairs and it < wall_base:
-                            continue  # the padding before the plane items
-                        code = _shared_i32(it, 0, 0)
-                        p = code / _CODE
-                        k = code - p * _CODE
-                        bp = p * _STRIDE
-                        pi = _sh_vec(bp + rd)
-                        vi = _sh_vec(bp + rd + 3)
-                        wi = _sh_vec(bp + rd + 6)
-                        ri = _sh(bp + 36)
-                        mi = _sh(bp + 37)
-                        fc = zv
-                        tc = zv
-                        tk = zv
-                        if k < count:
-                            bk = k * _STRIDE
-                            fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
-                                                                    _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
-                                                                    _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
-                                                                    friction_rate)
-                            # the pair's halves of both particles
-                            i_pn = i_pn + bh * (pn + pn)
-                            i_pf = i_pf + bh * (pf + pf)
-                            if last:
-                                i_u = i_u + (u + u)
-                        else:
-                            kp = k - count
-                            fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
-                                                                        plane_offset[kp], w, cs, sn, wd, thd, kpw,
-                                                                        a_pw, mu_pw, friction_rate)
-                            i_fz = i_fz + bh * fz
-                            i_mx = i_mx + bh * mx
-                            i_pz = i_pz + bh * fz * wd
-                            i_pm = i_pm + bh * mx * thd
-                            i_pn = i_pn + bh * pn
-                            i_pf = i_pf + bh * pf
-                            if last:
-                                i_u = i_u + u
-                        ib = _ITEM_BASE + it * _ITEM_STRIDE
-                        _sh_set_vec(ib, fc)
-                        _sh_set_vec(ib + 3, tc)
-                        _sh_set_vec(ib + 6, tk)
-                    block_sync()
-                    if wp.static(clocks):
-                        t_now = _clock()
-                        ck2 = ck2 + (t_now - t_last)
-                        t_last = t_now
-                    if eval_only != 0:
-                        break
-                    # every particle's group sums its items in candidate order (mates below it, mates above
-                    # it, planes; lane sub takes every lanes-th of them), then its first lane advances it into
-                    # the other state buffer
-                    for p in range(g, p_end, groups):
-                        f = zv
-                        tq = zv
-                        if p < count:
-                            npk = _shared_i32(_NP_BASE + p, 0, 0)
-                            off = _shared_i32(_OFF_BASE + p, 0, 0)
-                            n_in = (npk / _P1) % _P1
-                            n_own = npk % _P1
-                            e_in = off / _P1
-                            e_own = off % _P1 - n_in
-                            e_w = _shared_i32(_OFFW_BASE + p, 0, 0) - n_in - n_own
-                            for j in range(sub, n_in + n_own + npk / _P2, ln):
-                                if j < n_in:
-                                    if e_in + j < _ITEM_CAP:
-                                        it = _shared_i32(_IN_BASE + e_in + j, 0, 0)
-                                        if it >= 0:
-                                            ib = _ITEM_BASE + it * _ITEM_STRIDE
-                                            f = f - _sh_vec(ib)
-                                            tq = tq + _sh_vec(ib + 6)
-                                else:
-                                    e = e_own + j
-                                    if j >= n_in + n_own:
-                                        e = e_w + j
-                                    if e < _ITEM_CAP:
-                                        ib = _ITEM_BASE + e * _ITEM_STRIDE
-                                        f = f + _sh_vec(ib)
-                                        tq = tq + _sh_vec(ib + 3)
-                        if ln > 1:
-                            ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
-                            f = wp.vec3d(ft[0], ft[1], ft[2])
-                            tq = wp.vec3d(ft[3], ft[4], ft[5])
-                        if p >= count or sub != 0:
-                            continue
-                        bp = p * _STRIDE
-                        # RK4 stage of the particle
-                        dq = _sh_vec(bp + rd + 3)
-                        dqd = f * _sh(bp + 39) + gravity
-                        dw = tq * _sh(bp + 38)
-                        aq = _sh_vec(bp + 27) + b * dq
-                        aqd = _sh_vec(bp + 30) + b * dqd
-                        aw = _sh_vec(bp + 33) + b * dw
-                        v = zv
-                        if s < 3:
-                            cn = rk4_next_c(s) * dt
-                            v = _sh_vec(bp + 21) + cn * dqd
-                            _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
-                            _sh_set_vec(bp + wr + 3, v)
-                            _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
-                            _sh_set_vec(bp + 27, aq)
-                            _sh_set_vec(bp + 30, aqd)
-                            _sh_set_vec(bp + 33, aw)
-                        else:
-                            qn = _sh_vec(bp + 18) + h6 * aq
-                            v = _sh_vec(bp + 21) + h6 * aqd
-                            wn = _sh_vec(bp + 24) + h6 * aw
-                            _sh_set_vec(bp + wr, qn)
-                            _sh_set_vec(bp + wr + 3, v)
-                            _sh_set_vec(bp + wr + 6, wn)
-                            _sh_set_vec(bp + 18, qn)
-                            _sh_set_vec(bp + 21, v)
-                            _sh_set_vec(bp + 24, wn)
-                            _sh_set_vec(bp + 27, zv)
-                            _sh_set_vec(bp + 30, zv)
-                            _sh_set_vec(bp + 33, zv)
-                        if wp.dot(v, v) > v_lim * v_lim:
-                            wp.atomic_add(flag_out, 0, 1)
-                    block_sync()
-                    if wp.static(clocks):
-                        t_now = _clock()
-                        ck3 = ck3 + (t_now - t_last)
-                        t_last = t_now
+                    if wp.static(owner):
+                        # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
+                        # sides, each side its half of the pair's powers and energy), sums them, and its first lane
+                        # advances it
+                        for p in range(g, p_end, groups):
+                            f = zv
+                            tq = zv
+                            if p < count:
+                                bp = p * _STRIDE
+                                pi = _sh_vec(bp + rd)
+                                vi = _sh_vec(bp + rd + 3)
+                                wi = _sh_vec(bp + rd + 6)
+                                ri = _sh(bp + 36)
+                                mi = _sh(bp + 37)
+                                for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
+                                    k = _shared_i32(p * lcap + e, 0, 0)
+                                    if k < count:
+                                        bk = k * _STRIDE
+                                        fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                                _sh_vec(bk + rd + 3),
+                                                                                _sh_vec(bk + rd + 6), _sh(bk + 36),
+                                                                                _sh(bk + 37), kpp, a_pp, mu_pp,
+                                                                                friction_rate)
+                                        f = f + fc
+                                        tq = tq + tc
+                                        i_pn = i_pn + bh * pn
+                                        i_pf = i_pf + bh * pf
+                                        if last:
+                                            i_u = i_u + u
+                                    else:
+                                        kp = k - count
+                                        fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
+                                                                                    plane_offset[kp], w, cs, sn, wd, thd,
+                                                                                    kpw, a_pw, mu_pw, friction_rate)
+                                        f = f + fc
+                                        tq = tq + tc
+                                        i_fz = i_fz + bh * fz
+                                        i_mx = i_mx + bh * mx
+                                        i_pz = i_pz + bh * fz * wd
+                                        i_pm = i_pm + bh * mx * thd
+                                        i_pn = i_pn + bh * pn
+                                        i_pf = i_pf + bh * pf
+                                        if last:
+                                            i_u = i_u + u
+                            if ln > 1:
+                                ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
+                                f = wp.vec3d(ft[0], ft[1], ft[2])
+                                tq = wp.vec3d(ft[3], ft[4], ft[5])
+                            if p < count and sub == 0 and eval_only == 0:
+                                v = _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity)
+                                if wp.dot(v, v) > v_lim * v_lim:
+                                    wp.atomic_add(flag_out, 0, 1)
+                        block_sync()
+                        if wp.static(clocks):
+                            t_now = _clock()
+                            ck2 = ck2 + (t_now - t_last)
+                            t_last = t_now
+                        if eval_only != 0:
+                            break
+                    else:
+                        # every thread evaluates whole contact items: a pair's force on its first particle and
+                        # both particles' torques, or a plane's force and torque on its particle
+                        for it in range(local, n_items, wp.block_dim()):
+                            if it >= n_pairs and it < wall_base:
+                                continue  # the padding before the plane items
+                            code = _shared_i32(it, 0, 0)
+                            p = code / _CODE
+                            k = code - p * _CODE
+                            bp = p * _STRIDE
+                            pi = _sh_vec(bp + rd)
+                            vi = _sh_vec(bp + rd + 3)
+                            wi = _sh_vec(bp + rd + 6)
+                            ri = _sh(bp + 36)
+                            mi = _sh(bp + 37)
+                            fc = zv
+                            tc = zv
+                            tk = zv
+                            if k < count:
+                                bk = k * _STRIDE
+                                fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                        _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
+                                                                        _sh(bk + 36), _sh(bk + 37), kpp, a_pp, mu_pp,
+                                                                        friction_rate)
+                                # the pair's halves of both particles
+                                i_pn = i_pn + bh * (pn + pn)
+                                i_pf = i_pf + bh * (pf + pf)
+                                if last:
+                                    i_u = i_u + (u + u)
+                            else:
+                                kp = k - count
+                                fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
+                                                                            plane_offset[kp], w, cs, sn, wd, thd, kpw,
+                                                                            a_pw, mu_pw, friction_rate)
+                                i_fz = i_fz + bh * fz
+                                i_mx = i_mx + bh * mx
+                                i_pz = i_pz + bh * fz * wd
+                                i_pm = i_pm + bh * mx * thd
+                                i_pn = i_pn + bh * pn
+                                i_pf = i_pf + bh * pf
+                                if last:
+                                    i_u = i_u + u
+                            ib = _ITEM_BASE + it * _ITEM_STRIDE
+                            _sh_set_vec(ib, fc)
+                            _sh_set_vec(ib + 3, tc)
+                            _sh_set_vec(ib + 6, tk)
+                        block_sync()
+                        if wp.static(clocks):
+                            t_now = _clock()
+                            ck2 = ck2 + (t_now - t_last)
+                            t_last = t_now
+                        if eval_only != 0:
+                            break
+                        # every particle's group sums its items in candidate order (mates below it, mates above
+                        # it, planes; lane sub takes every lanes-th of them), then its first lane advances it into
+                        # the other state buffer
+                        for p in range(g, p_end, groups):
+                            f = zv
+                            tq = zv
+                            if p < count:
+                                npk = _shared_i32(_NP_BASE + p, 0, 0)
+                                off = _shared_i32(_OFF_BASE + p, 0, 0)
+                                n_in = (npk / _P1) % _P1
+                                n_own = npk % _P1
+                                e_in = off / _P1
+                                e_own = off % _P1 - n_in
+                                e_w = _shared_i32(_OFFW_BASE + p, 0, 0) - n_in - n_own
+                                for j in range(sub, n_in + n_own + npk / _P2, ln):
+                                    if j < n_in:
+                                        if e_in + j < _ITEM_CAP:
+                                            it = _shared_i32(_IN_BASE + e_in + j, 0, 0)
+                                            if it >= 0:
+                                                ib = _ITEM_BASE + it * _ITEM_STRIDE
+                                                f = f - _sh_vec(ib)
+                                                tq = tq + _sh_vec(ib + 6)
+                                    else:
+                                        e = e_own + j
+                                        if j >= n_in + n_own:
+                                            e = e_w + j
+                                        if e < _ITEM_CAP:
+                                            ib = _ITEM_BASE + e * _ITEM_STRIDE
+                                            f = f + _sh_vec(ib)
+                                            tq = tq + _sh_vec(ib + 3)
+                            if ln > 1:
+                                ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
+                                f = wp.vec3d(ft[0], ft[1], ft[2])
+                                tq = wp.vec3d(ft[3], ft[4], ft[5])
+                            if p >= count or sub != 0:
+                                continue
+                            # RK4 stage of the particle
+                            v = _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity)
+                            if wp.dot(v, v) > v_lim * v_lim:
+                                wp.atomic_add(flag_out, 0, 1)
+                        block_sync()
+                        if wp.static(clocks):
+                            t_now = _clock()
+                            ck3 = ck3 + (t_now - t_last)
+                            t_last = t_now
             # write the cell back
             for p in range(g, count, groups):
                 if sub == 0 and eval_only == 0:

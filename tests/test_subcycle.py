@@ -21,7 +21,7 @@ def test_foh_propagator_is_exact_for_a_mode():
     assert P[4] + P[6] == pytest.approx((1 - q_free) / om**2, rel=1e-9)
 
 
-def _run(solver_kind, n_sub=1, steps=3000, device="cpu"):
+def _run(solver_kind, n_sub=1, steps=3000, device="cpu", layout="items"):
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.82, 0.84]},
                                 "particles": {"per_cell": 6},
                                 "run": {"duration": 0.01, "settle_time": 0.002}})
@@ -30,17 +30,18 @@ def _run(solver_kind, n_sub=1, steps=3000, device="cpu"):
     ref = SolverRK4(model)
     settle(model, st, ref, 0.002)
     static_equilibrium(model, st, ref)
-    solver = ref if solver_kind == "stage" else SolverSubcycle(model, n_sub=n_sub)
+    solver = ref if solver_kind == "stage" else SolverSubcycle(model, n_sub=n_sub, layout=layout)
     solver.step(st, steps)
     return st.modal_q.numpy().copy(), st.energy.numpy()[0].copy()
 
 
-def test_subcycle_converges_to_the_per_stage_reference(device):
+@pytest.mark.parametrize("layout", ["items", "owner"])
+def test_subcycle_converges_to_the_per_stage_reference(device, layout):
     q_ref, e_ref = _run("stage", device=device)
     scale = np.max(np.abs(q_ref))
     errors = []
     for n in (1, 5, 10):
-        q, e = _run("subcycle", n, device=device)
+        q, e = _run("subcycle", n, device=device, layout=layout)
         errors.append(np.max(np.abs(q - q_ref)) / scale)
         assert e[0] == pytest.approx(e_ref[0], rel=5e-3)  # drive work
         assert e[2] + e[3] == pytest.approx(e_ref[2] + e_ref[3], rel=0.1)  # particle dissipation
@@ -69,15 +70,16 @@ def _copy(model, st):
     return out
 
 
-def test_contact_lists_miss_no_contact(device):
+@pytest.mark.parametrize("layout", ["items", "owner"])
+def test_contact_lists_miss_no_contact(device, layout):
     """The per-step contact lists with the default skin give the same run as lists holding every cell
     mate and plane (a skin larger than the cell), i.e. the brute-force pair loop: bitwise on the CPU
     (one lane sums in list order, and the extra entries add exact zeros); on CUDA the longer lists
     spread over the lanes differently, so the sums differ in their last bits."""
     model, st = _settled(device=device)
     a, b = _copy(model, st), _copy(model, st)
-    SolverSubcycle(model, n_sub=5).step(a, 500)
-    SolverSubcycle(model, n_sub=5, skin=1.0).step(b, 500)
+    SolverSubcycle(model, n_sub=5, layout=layout).step(a, 500)
+    SolverSubcycle(model, n_sub=5, skin=1.0, layout=layout).step(b, 500)
     for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"):
         x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
         if device == "cpu":
@@ -86,10 +88,11 @@ def test_contact_lists_miss_no_contact(device):
             assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(y)), name
 
 
-def test_contact_list_speed_guard_raises(device):
+@pytest.mark.parametrize("layout", ["items", "owner"])
+def test_contact_list_speed_guard_raises(device, layout):
     """A particle faster than skin / (4 dt) could outrun its contact list: check() must say so."""
     model, st = _settled(6, device)
-    solver = SolverSubcycle(model, n_sub=5, skin=1e-6)  # limit 0.25 m/s
+    solver = SolverSubcycle(model, n_sub=5, skin=1e-6, layout=layout)  # limit 0.25 m/s
     qd = st.particle_qd.numpy()
     qd[0] = (0.0, 0.0, 1.0)
     st.particle_qd.assign(qd)
@@ -98,24 +101,25 @@ def test_contact_list_speed_guard_raises(device):
     with pytest.raises(RuntimeError, match="contact may have been missed"):
         solver.check()
     model, st = _settled(6, device)
-    quiet = SolverSubcycle(model, n_sub=5)
+    quiet = SolverSubcycle(model, n_sub=5, layout=layout)
     quiet.step(st, 5)
     quiet.check()
 
 
-def test_contact_item_overflow_raises(device):
+@pytest.mark.parametrize("layout", ["items", "owner"])
+def test_contact_item_overflow_raises(device, layout):
     """Lists holding every cell mate and plane of 28 balls (28 x 35 = 980 candidates) overflow the
-    kernel's item capacity: check() must say that the record is not valid; the same run with the
-    default skin fits."""
-    from warpdamp.kernels.subcycle import ITEM_CAPACITY
+    kernel's item capacity (the owner layout's lists: 35 candidates each against room for 28): check() must
+    say that the record is not valid; the same run with the default skin fits."""
+    from warpdamp.kernels.subcycle import ITEM_CAPACITY, MAX_CELL_PARTICLES
 
     model, st = _settled(28, device)
-    assert 28 * (27 + 8) > ITEM_CAPACITY
-    solver = SolverSubcycle(model, n_sub=5, skin=1.0)
+    assert 28 * (27 + 8) > ITEM_CAPACITY and 27 + 8 > (2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES) // 28
+    solver = SolverSubcycle(model, n_sub=5, skin=1.0, layout=layout)
     solver.step(_copy(model, st), 5)
     with pytest.raises(RuntimeError, match="not valid"):
         solver.check()
-    fits = SolverSubcycle(model, n_sub=5)
+    fits = SolverSubcycle(model, n_sub=5, layout=layout)
     fits.step(_copy(model, st), 5)
     fits.check()
 
@@ -137,8 +141,9 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
         SolverSubcycle(model, contact_precision="half")
 
 
+@pytest.mark.parametrize("layout", ["items", "owner"])
 @pytest.mark.parametrize("lanes", [4, 8, 16])
-def test_cuda_block_algorithm_on_cpu_fibers(lanes):
+def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     """The CUDA path of the subcycled kernel (lane groups per particle, contact items by ballots, one thread
     per item, the lanes' sums per particle, shared cell state, block barriers), run on the CPU as blocks of
     cooperative fibers
@@ -153,7 +158,7 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes):
     saved = wp.config.enable_cpu_blocks
     wp.config.enable_cpu_blocks = True
     try:
-        coop = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        coop = SolverSubcycle(model, n_sub=5, lanes=lanes, layout=layout)
         assert (coop.lanes, coop.block_dim) == (lanes, -(-18 * lanes // 32) * 32)
         coop.step(b, 100)
         coop.check()
@@ -232,7 +237,8 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     assert 20_000 < shared <= 48 * 1024
 
 
-def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(device):
+@pytest.mark.parametrize("layout", ["items", "owner"])
+def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(device, layout):
     """The subcycled solver's evaluation for the recorder with thread blocks (one launch of its particle
     kernel over the contact items of the state; on the CPU the CUDA block algorithm on fibers) against the
     per-stage brute-force evaluation of the same driven state: the cells' reaction force, moment and
@@ -243,7 +249,7 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
     saved = wp.config.enable_cpu_blocks
     wp.config.enable_cpu_blocks = True
     try:
-        solver = SolverSubcycle(model, n_sub=5, lanes=8)
+        solver = SolverSubcycle(model, n_sub=5, lanes=8, layout=layout)
         assert solver.block_dim > 1
         solver.step(st, 500)  # 0.5 ms of drive: moving cells, the beds on their floors
         before = {k: getattr(st, k).numpy().copy() for k in ("particle_q", "particle_qd", "particle_w", "modal_q")}
@@ -286,3 +292,28 @@ def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
     tol = 4e-16 if wp.get_device(device).is_cpu else 6e-16
     np.testing.assert_allclose(got[:, 0], np.cos(th0 + d), rtol=0, atol=tol)
     np.testing.assert_allclose(got[:, 1], np.sin(th0 + d), rtol=0, atol=tol)
+
+
+def test_owner_layout_equals_the_item_layout(device):
+    """The owner layout (each particle's lanes evaluate its own candidates, a pair from both sides) against the
+    contact items (each pair once, its force negated for the second particle): a pair's evaluation from the other
+    side is its exact negative (``pair_contact``), and one lane sums a particle's contacts in candidate order in
+    both, so on the CPU the particle and modal states are bitwise equal and the dissipation ledger (summed in
+    another order) equal to round-off; on CUDA the lanes split the sums differently."""
+    model, st = _settled(device=device)
+    a, b = _copy(model, st), _copy(model, st)
+    SolverSubcycle(model, n_sub=5).step(a, 300)
+    owner = SolverSubcycle(model, n_sub=5, layout="owner")
+    owner.step(b, 300)
+    owner.check()
+    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd"):
+        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
+        if device == "cpu":
+            assert np.array_equal(x, y), name
+        else:
+            assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), name
+    ea, eb = a.energy.numpy()[0], b.energy.numpy()[0]
+    assert ea[2] > 0 and ea[3] > 0
+    np.testing.assert_allclose(eb, ea, rtol=1e-11, atol=1e-14 * np.max(np.abs(ea)))
+    with pytest.raises(ValueError, match="items or owner"):
+        SolverSubcycle(model, layout="pairs")

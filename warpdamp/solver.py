@@ -234,11 +234,14 @@ class SolverSubcycle:
             ``clock`` (CUDA; ``benchmarks/profile_subcycle.py``)
         law: profiling only: another contact law for the particle kernel (see
             :func:`warpdamp.kernels.subcycle.subcycle_particles_kernel`)
+        layout: the particle kernel's contact layout, "items" (default: each pair of cell mates evaluated
+            once, then summed per particle) or "owner" (each particle's lanes evaluate its own candidates,
+            pairs from both sides, and advance it: one barrier per stage); the same physics either way
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
-                 list_steps: int | None = None, phase_clocks: bool = False, law=None):
+                 list_steps: int | None = None, phase_clocks: bool = False, law=None, layout: str = "items"):
         from .kernels.subcycle import (
             CLOCK_COLUMNS,
             INTERVAL_COLUMNS,
@@ -280,7 +283,8 @@ class SolverSubcycle:
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks,
-                                                 law, lanes=self.lanes)
+                                                 law, lanes=self.lanes, layout=layout)
+        self.layout = layout
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
