@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|layouts|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -60,6 +60,31 @@ for what in "${@:-all}"; do
           --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
       done
     done ;;
+  esac
+  case $what in
+  layouts)
+    # the two contact layouts of this tree against the baselines of .device/base, alternating, on the driven bed
+    # of a record; then a 16-case batch in each layout
+    for i in 1 2; do
+      T=150 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
+        --variants 8:float64:1,8:float64:1:owner
+      for tarball in "$repo"/.device/base/*.tar; do
+        [ -f "$tarball" ] || continue
+        name=$(basename "$tarball" .tar)
+        echo "baseline $name:" | tee -a "$OUT/bench.txt"
+        PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
+          --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+      done
+    done
+    T=200 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 4:float64:16,4:float64:16:owner ;;
+  esac
+  case $what in
+  cudatests)
+    # the CUDA checks of the new law and the owner layout (subset of test_subcycle.py)
+    timeout 240 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k "owner_layout or miss_no_contact or converges or tilt" 2>&1 | tail -15 \
+      | tee "$OUT/pytest_cuda.txt" ;;
   esac
   case $what in
   trace)
