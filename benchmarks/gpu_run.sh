@@ -44,7 +44,7 @@ for what in "${@:-all}"; do
   clocks)
     # the phase clocks of the particle kernel on the driven bed of a record (one case and a 16-case batch)
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1,4:float64:16 ;;
+      --variants 8:float64:1,8:float64:1:owner,4:float64:16,4:float64:16:owner ;;
   esac
   case $what in
   ab)
