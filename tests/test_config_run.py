@@ -51,11 +51,13 @@ def test_rig_run_records_cell_force(device, tmp_path):
     """A rig cell shaken at Gamma = 3 carries the particles: the mean force they exert on the cell over
     whole periods balances their weight (momentum balance over a steady cycle; the window's 8 periods keep
     the change of the particles' momentum between its ends, up to ~m A omega, under ~6 % of the weight's
-    impulse, and an even count spans whole cycles of a period-doubled bed)."""
+    impulse, and an even count spans whole cycles of a period-doubled bed). The force is sampled at 100 kHz:
+    impacts last tens of microseconds, and the mean of 20 kHz samples of them scattered by +-16 % over seeds
+    1-4, against +-2.6 % at 100 kHz."""
     cfg = warpdamp.load_config({
         "rig": {"enabled": True, "frequency": 100.0, "acceleration": 3.0, "cells": 2},
         "particles": {"per_cell": 6},
-        "run": {"duration": 0.1, "settle_time": 0.004, "device": device, "record_rate": 20000.0},
+        "run": {"duration": 0.1, "settle_time": 0.004, "device": device, "record_rate": 100000.0},
     })
     res = warpdamp.run(cfg, str(tmp_path / "rig.h5"), progress=False)
     with h5py.File(res.path) as f:
@@ -64,7 +66,7 @@ def test_rig_run_records_cell_force(device, tmp_path):
         assert f["cells/force_z"].attrs["units"] == "N"
     weight = 2 * 6 * res.summary["cases"][0]["particle_mass"] * 9.80665
     last = t > t[-1] - 0.08  # 8 periods
-    assert np.mean(fz[last]) == pytest.approx(-weight, rel=0.1)
+    assert np.mean(fz[last]) == pytest.approx(-weight, rel=0.06)
     assert np.max(np.abs(fz)) > 2 * weight  # impacts
 
 
