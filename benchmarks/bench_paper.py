@@ -24,7 +24,7 @@ import numpy as np
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
-          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str = "items"):
+          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None):
     import warp as wp
 
     import warpdamp
@@ -51,7 +51,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         solver = SolverSubcycle(model, n_sub, lanes=lanes, use_graph=graph, min_blocks=min_blocks,
                                 contact_precision=contact_precision,
                                 **({"phase_clocks": True} if phase_clocks else {}),
-                                **({"layout": layout} if layout != "items" else {}))
+                                **({"layout": layout} if layout else {}))
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
@@ -98,7 +98,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "subcycle_steps": n_sub if coupling == "subcycle" else None,
         "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
         "min_blocks": getattr(solver, "min_blocks", None), "contact_precision": getattr(solver, "contact_precision", "float64"),
-        "layout": getattr(solver, "layout", "items") if coupling == "subcycle" else None, "samples_per_graph": rows,
+        "layout": getattr(solver, "layout", "items (baseline)") if coupling == "subcycle" else None, "samples_per_graph": rows,
         "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
         "us_per_step": wall / steps * 1e6,
         "block_wall_s": np.diff([0.0] + block_ends).tolist(),
@@ -176,8 +176,8 @@ def main(argv=None):
     p.add_argument("--trace", help="write a chrome trace of the timed part's CUDA kernels here (needs PyTorch) "
                    "and print the device time per kernel")
     p.add_argument("--json", help="append the result as a JSON line to this file")
-    p.add_argument("--layout", default="items", choices=("items", "owner"),
-                   help="contact layout of the subcycled kernel (SolverSubcycle's layout)")
+    p.add_argument("--layout", choices=("items", "owner"),
+                   help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT][,...] "
                    "(e.g. 8:float64:1,4:float32:16:owner); --cases, --lanes, --contact-precision and --layout are "
                    "then ignored")
@@ -190,7 +190,7 @@ def main(argv=None):
                              coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
-                             layout=rest[0] if rest else "items"))
+                             layout=rest[0] if rest else None))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,

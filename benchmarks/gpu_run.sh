@@ -44,7 +44,7 @@ for what in "${@:-all}"; do
   clocks)
     # the phase clocks of the particle kernel on the driven bed of a record (one case and a 16-case batch)
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1,8:float64:1:owner,4:float64:16,4:float64:16:owner ;;
+      --variants 8:float64:1:items,8:float64:1:owner,4:float64:16:items,4:float64:16:owner ;;
   esac
   case $what in
   ab)
@@ -67,7 +67,7 @@ for what in "${@:-all}"; do
     # of a record; then a 16-case batch in each layout
     for i in 1 2; do
       T=150 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
-        --variants 8:float64:1,8:float64:1:owner
+        --variants 8:float64:1:items,8:float64:1:owner
       for tarball in "$repo"/.device/base/*.tar; do
         [ -f "$tarball" ] || continue
         name=$(basename "$tarball" .tar)
@@ -77,7 +77,7 @@ for what in "${@:-all}"; do
       done
     done
     T=200 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 4:float64:16,4:float64:16:owner ;;
+      --variants 4:float64:16:items,4:float64:16:owner ;;
   esac
   case $what in
   cudatests)

@@ -302,7 +302,7 @@ def test_owner_layout_equals_the_item_layout(device):
     another order) equal to round-off; on CUDA the lanes split the sums differently."""
     model, st = _settled(device=device)
     a, b = _copy(model, st), _copy(model, st)
-    SolverSubcycle(model, n_sub=5).step(a, 300)
+    SolverSubcycle(model, n_sub=5, layout="items").step(a, 300)
     owner = SolverSubcycle(model, n_sub=5, layout="owner")
     owner.step(b, 300)
     owner.check()
@@ -315,5 +315,6 @@ def test_owner_layout_equals_the_item_layout(device):
     ea, eb = a.energy.numpy()[0], b.energy.numpy()[0]
     assert ea[2] > 0 and ea[3] > 0
     np.testing.assert_allclose(eb, ea, rtol=1e-11, atol=1e-14 * np.max(np.abs(ea)))
+    assert SolverSubcycle(model).layout == ("owner" if device == "cpu" else "items")
     with pytest.raises(ValueError, match="items or owner"):
         SolverSubcycle(model, layout="pairs")

@@ -234,14 +234,15 @@ class SolverSubcycle:
             ``clock`` (CUDA; ``benchmarks/profile_subcycle.py``)
         law: profiling only: another contact law for the particle kernel (see
             :func:`warpdamp.kernels.subcycle.subcycle_particles_kernel`)
-        layout: the particle kernel's contact layout, "items" (default: each pair of cell mates evaluated
-            once, then summed per particle) or "owner" (each particle's lanes evaluate its own candidates,
-            pairs from both sides, and advance it: one barrier per stage); the same physics either way
+        layout: the particle kernel's contact layout, "items" (each pair of cell mates evaluated once, then
+            summed per particle) or "owner" (each particle's lanes evaluate its own candidates, pairs from both
+            sides, and advance it: one barrier per stage); the same physics either way, bitwise on the CPU.
+            Default: "owner" on the CPU (one lane: no item pass, 22 % faster there), "items" on CUDA
     """
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
-                 list_steps: int | None = None, phase_clocks: bool = False, law=None, layout: str = "items"):
+                 list_steps: int | None = None, phase_clocks: bool = False, law=None, layout: str | None = None):
         from .kernels.subcycle import (
             CLOCK_COLUMNS,
             INTERVAL_COLUMNS,
@@ -282,6 +283,8 @@ class SolverSubcycle:
             sms = model.device.sm_count if cuda else 0
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, 512 // self.max_threads)
         self.min_blocks = int(min_blocks)
+        if layout is None:
+            layout = "items" if cuda else "owner"
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks,
                                                  law, lanes=self.lanes, layout=layout)
         self.layout = layout
