@@ -160,6 +160,73 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
+def pair_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64):
+    """The kinematics of the contact of particle i with particle j: whether they touch (1 or 0), the
+    normal from i to j, the overlap [m], the relative velocity of the contact point [m/s], the two factors
+    ``a``, ``b`` of the Hertz stiffness ``k = kn_factor a / sqrt(b)``, the effective mass [kg], and the lever
+    arms [m] of i and j (from each centre to the contact point)."""
+    z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    d = pj - pi
+    dist2 = wp.dot(d, d)
+    reach = ri + rj
+    if dist2 >= reach * reach or dist2 <= _ZERO:
+        return 0, z, _ZERO, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
+    # the overlap from the distance rounded as a square root is (it cancels: reach - dist ~ 1e-8 m against
+    # 2.5e-3 m) and the normal from the reciprocal square root, both from one chain
+    inv = rsqrt(dist2)
+    delta = reach - sqrt_by(dist2, inv)
+    if delta <= _ZERO:  # dist2 just under reach^2 whose root rounds to reach
+        return 0, z, _ZERO, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
+    n = d * inv
+    rr = ri * rj
+    ai = ri - _HALF * delta
+    aj = rj - _HALF * delta
+    v_rel = vi - vj + wp.cross(ai * wi + aj * wj, n)
+    # k = kn_factor sqrt(ri rj / reach)
+    return 1, n, delta, v_rel, rr, rr * reach, mi * mj * recip(mi + mj), ai, aj
+
+
+@wp.func
+def wall_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, normal: wp.vec3d, offset: wp.float64,
+                  w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64):
+    """The kinematics of the contact of a particle with one plane of its cell (see :func:`wall_contact_cs`):
+    whether they touch (1 or 0), the plane's normal (inertial axes, into the plane), the overlap [m], the
+    relative velocity of the contact point [m/s], the contact point relative to the cell centre [m], and the
+    gap [m] from the particle's centre to the plane (its lever arm)."""
+    z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+    rel = pi - wp.vec3d(_ZERO, _ZERO, w)
+    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
+    delta = ri - gap
+    if delta <= _ZERO:
+        return 0, z, _ZERO, z, z, _ZERO
+    n = rotate_x(normal, cs, sn)
+    arm = rel + gap * n  # contact point relative to the cell centre
+    v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
+    return 1, n, delta, vi + wp.cross(gap * wi, n) - v_wall, arm, gap
+
+
+@wp.func
+def contact_response(n: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn_factor: wp.float64, ka: wp.float64,
+                     kb: wp.float64, alpha: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64):
+    """The contact law (paper Eqs. 16-23) of a touching contact of normal ``n``, overlap ``delta`` [m] and
+    contact-point relative velocity ``v_rel`` [m/s], of stiffness ``k = kn_factor ka / sqrt(kb)`` and effective
+    mass ``m_eff`` [kg]: the force on the particle [N], the elastic part ``k delta^(3/2)`` of the normal force and
+    the normal force itself [N], the friction force [N], the slip velocity [m/s] and the normal rate [m/s]."""
+    kn = kn_factor * ka * rsqrt(kb)
+    mk = m_eff * kn
+    eta = alpha * mk * rsqrt(mk)
+    u = rqrt(delta)
+    sq = delta * u * u
+    delta_dot = wp.dot(v_rel, n)
+    fe = kn * delta * sq  # the elastic part k_n delta^(3/2)
+    fn = tsuji_force_roots(delta, sq, sq * u, delta_dot, kn, eta)
+    v_t = v_rel - delta_dot * n
+    ft = coulomb_friction(v_t, fn, mu, m_eff, rate)
+    return ft - fn * n, fe, fn, ft, v_t, delta_dot
+
+
+@wp.func
 def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64,
                  kn_factor: wp.float64, alpha: wp.float64, mu: wp.float64, rate: wp.float64):
@@ -167,34 +234,10 @@ def pair_contact(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: w
     negative), torques [N m] on i and on j, and i's half of the pair's dissipated powers [W] (normal,
     friction) and elastic energy [J]. The torque on j is bitwise the one j's own evaluation gives."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
-    d = pj - pi
-    dist2 = wp.dot(d, d)
-    reach = ri + rj
-    if dist2 >= reach * reach or dist2 <= _ZERO:
+    touch, n, delta, v_rel, ka, kb, m_star, ai, aj = pair_geometry(pi, vi, wi, ri, mi, pj, vj, wj, rj, mj)
+    if touch == 0:
         return z, z, z, _ZERO, _ZERO, _ZERO
-    # the overlap from the distance rounded as a square root is (it cancels: reach - dist ~ 1e-8 m against
-    # 2.5e-3 m) and the normal from the reciprocal square root, both from one chain
-    inv = rsqrt(dist2)
-    delta = reach - sqrt_by(dist2, inv)
-    if delta <= _ZERO:  # dist2 just under reach^2 whose root rounds to reach
-        return z, z, z, _ZERO, _ZERO, _ZERO
-    n = d * inv
-    m_star = mi * mj * recip(mi + mj)
-    rr = ri * rj
-    kn = kn_factor * rr * rsqrt(rr * reach)  # kn_factor sqrt(ri rj / reach)
-    mk = m_star * kn
-    eta = alpha * mk * rsqrt(mk)
-    u = rqrt(delta)
-    sq = delta * u * u
-    ai = ri - _HALF * delta
-    aj = rj - _HALF * delta
-    v_rel = vi - vj + wp.cross(ai * wi + aj * wj, n)
-    delta_dot = wp.dot(v_rel, n)
-    fe = kn * delta * sq  # the elastic part k_n delta^(3/2)
-    fn = tsuji_force_roots(delta, sq, sq * u, delta_dot, kn, eta)
-    v_t = v_rel - delta_dot * n
-    ft = coulomb_friction(v_t, fn, mu, m_star, rate)
-    fc = ft - fn * n
+    fc, fe, fn, ft, v_t, delta_dot = contact_response(n, delta, v_rel, kn_factor, ka, kb, alpha, mu, m_star, rate)
     pn = _HALF * (fn - fe) * delta_dot
     pf = -_HALF * wp.dot(ft, v_t)
     return fc, wp.cross(ai * n, fc), wp.cross(aj * n, fc), pn, pf, _FIFTH * fe * delta
@@ -219,26 +262,11 @@ def wall_contact_cs(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi
                     rate: wp.float64):
     """:func:`wall_contact` with the cell rotation given by its cosine ``cs`` and sine ``sn``."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
-    rel = pi - wp.vec3d(_ZERO, _ZERO, w)
-    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
-    delta = ri - gap
-    if delta <= _ZERO:
+    touch, n, delta, v_rel, arm, gap = wall_geometry(pi, vi, wi, ri, normal, offset, w, cs, sn, wd, thd)
+    if touch == 0:
         return z, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
-    kw = kn_factor * ri * rsqrt(ri)  # kn_factor sqrt(ri)
-    mk = mi * kw
-    eta = alpha * mk * rsqrt(mk)
-    u = rqrt(delta)
-    sq = delta * u * u
-    fe = kw * delta * sq  # the elastic part k_n delta^(3/2)
-    n = rotate_x(normal, cs, sn)
-    arm = rel + gap * n  # contact point relative to the cell centre
-    v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
-    v_rel = vi + wp.cross(gap * wi, n) - v_wall
-    delta_dot = wp.dot(v_rel, n)
-    fn = tsuji_force_roots(delta, sq, sq * u, delta_dot, kw, eta)
-    v_t = v_rel - delta_dot * n
-    ft = coulomb_friction(v_t, fn, mu, mi, rate)
-    fc = ft - fn * n
+    # k = kn_factor sqrt(ri)
+    fc, fe, fn, ft, v_t, delta_dot = contact_response(n, delta, v_rel, kn_factor, ri, ri, alpha, mu, mi, rate)
     # reaction on the cell: -fc at the contact point
     fz = -fc[2]
     mx = -(arm[1] * fc[2] - arm[2] * fc[1])

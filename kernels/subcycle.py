@@ -72,6 +72,7 @@ _OFFW_BASE = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
 #: the owner layout's per-particle candidate lists share the item region of the shared ints, their counts follow
 _LIST_INTS = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
 _LIST_COUNT = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+_TWO_FIFTHS = wp.constant(wp.float64(0.4))
 _P1 = wp.constant(2048)
 _P2 = wp.constant(2048 * 2048)
 
@@ -390,6 +391,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     fixed_lanes = key[5]
     if law is None:
         law = contact if contact_precision == "float64" else contact_f32
+    # the owner layout evaluates both kinds of contact through one law where the law is this package's
+    # float64 one (the float32 and profiling laws take a branch per kind)
+    unified = law is contact
     pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
@@ -658,7 +662,59 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 mi = _sh(bp + 37)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
-                                    if k < count:
+                                    if wp.static(unified):
+                                        # a warp's lanes hold cell mates and planes alike: only the kinematics
+                                        # of the contact branch, its law runs once for both kinds
+                                        touch = wp.int32(0)
+                                        nrm = zv
+                                        delta = zero
+                                        v_rel = zv
+                                        ka = zero
+                                        kb = zero
+                                        m_eff = zero
+                                        arm_i = zero
+                                        arm = zv
+                                        kf = zero
+                                        al = zero
+                                        mu = zero
+                                        hw = wp.float64(1.0)  # the particle's share of the contact's energy
+                                        if k < count:
+                                            bk = k * _STRIDE
+                                            touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
+                                                pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3),
+                                                _sh_vec(bk + rd + 6), _sh(bk + 36), _sh(bk + 37))
+                                            kf = kpp
+                                            al = a_pp
+                                            mu = mu_pp
+                                            hw = half
+                                        else:
+                                            kp = k - count
+                                            touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(
+                                                pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w, cs, sn, wd, thd)
+                                            ka = ri
+                                            kb = ri
+                                            m_eff = mi
+                                            kf = kpw
+                                            al = a_pw
+                                            mu = mu_pw
+                                        if touch != 0:
+                                            fc, fe, fn, f_fr, v_t, dd = contact.contact_response(
+                                                nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, friction_rate)
+                                            f = f + fc
+                                            tq = tq + wp.cross(arm_i * nrm, fc)
+                                            i_pn = i_pn + bh * (hw * (fn - fe) * dd)
+                                            i_pf = i_pf + bh * (-hw * wp.dot(f_fr, v_t))
+                                            if last:
+                                                i_u = i_u + (_TWO_FIFTHS * hw) * fe * delta
+                                            if k >= count:
+                                                # reaction on the cell: -fc at the contact point
+                                                fz = -fc[2]
+                                                mx = -(arm[1] * fc[2] - arm[2] * fc[1])
+                                                i_fz = i_fz + bh * fz
+                                                i_mx = i_mx + bh * mx
+                                                i_pz = i_pz + bh * fz * wd
+                                                i_pm = i_pm + bh * mx * thd
+                                    elif k < count:
                                         bk = k * _STRIDE
                                         fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
                                                                                 _sh_vec(bk + rd + 3),
