@@ -20,8 +20,9 @@ _TWO_FIFTHS = wp.constant(wp.float64(0.4))
 
 
 # Roots and reciprocals of the contact law on CUDA: a float32 approximation (PTX ``.approx``, ~2^-22) refined by
-# two Newton steps in float64 (within 2 ulp for arguments in float32's normal range, ~1e-38 .. 3e38, which every
-# radius, mass, overlap and squared distance of a contact is in). Unlike CUDA's correctly rounded ``sqrt`` and
+# two Newton steps in float64 (within 1 ulp for arguments in float32's normal range, ~1.2e-38 .. 3e38, which every
+# radius, mass, overlap and squared distance of a contact is in: overlaps are at least one ulp of a reach, ~4e-22 m
+# at r = 1e-6 m; zero or subnormal arguments give NaN, which the callers never pass). Unlike CUDA's correctly rounded ``sqrt`` and
 # division they have no slow path, so no branch and reconvergence point on the contact's chain of dependent work.
 _RSQRT = """
 #if defined(__CUDA_ARCH__)
@@ -107,7 +108,8 @@ return 1.0 / x;
 
 @wp.func_native(_RCP)
 def recip(x: wp.float64) -> wp.float64:
-    """``1 / x`` for ``|x|`` in float32's normal range (within 2 ulp on CUDA)."""
+    """``1 / x`` for ``|x|`` in float32's normal range up to ~8.5e37 (above, the float32 reciprocal flushes to zero;
+    within 1 ulp on CUDA)."""
     ...
 
 
@@ -135,7 +137,8 @@ def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.fl
     ``-min(mu F_n / |v_t|, m_eff rate) v_t``.
     """
     # |v_t| from its square floored at 1e-30 m^2/s^2 (1e-15 m/s, far inside the viscous branch, where the force is
-    # m_eff rate v_t whatever the floor), so that a vanishing slip needs no branch
+    # m_eff rate v_t unless mu F_n < 1e-15 m_eff rate, a force error under 1e-25 N), so that a vanishing slip
+    # needs no branch
     inv = rsqrt(wp.max(wp.dot(v_t, v_t), wp.float64(1.0e-30)))
     return v_t * (-wp.min(mu * fn * inv, m_eff * rate))
 

@@ -16,13 +16,20 @@ Inside the interval nothing but the cell's own block is touched, so the interval
 latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's particle
 state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group per
 particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer than
-``skin``) by warp ballots and lay them out as the cell's contact items: every pair of cell mates once, then
-every particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates whole
-items (a warp runs one contact law), then each particle's group sums its items in candidate order (a lane
-takes every ``lanes``-th, one warp butterfly adds the lanes) and its first lane advances it; one barrier after
-each of the two phases. A particle faster than ``skin / (4 list_steps dt)``
-raises a flag, so that no contact can be missed silently, and a cell whose items overflow ``ITEM_CAPACITY``
-raises another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in
+``skin``) by warp ballots. Two layouts of the contact work (``layout``):
+
+* "items": the candidates become the cell's contact items, every pair of cell mates once, then every
+  particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates whole items (a
+  warp runs one contact law), then each particle's group sums its items in candidate order (a lane takes every
+  ``lanes``-th, one warp butterfly adds the lanes) and its first lane advances it; one barrier after each of the
+  two phases.
+* "owner": the candidates stay each particle's list (one pass, one barrier). At every RK stage each particle's
+  group evaluates its own list (a pair from both sides; the kinematics per kind of contact, then one law for
+  both), one butterfly sums it, and the first lane advances the particle: one phase, one barrier.
+
+A particle faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently,
+and a rebuild whose candidates overflow the room for them (``ITEM_CAPACITY`` items of a cell, or a particle's
+list) raises another. On the CPU the kernel runs one lane per block: the same code, the same contacts, summed in
 the order of the per-stage kernel; with ``wp.config.enable_cpu_blocks`` it runs the CUDA block algorithm on
 cooperative CPU fibers (the tests do).
 """
@@ -69,8 +76,10 @@ _IN_BASE = wp.constant(ITEM_CAPACITY)
 _NP_BASE = wp.constant(2 * ITEM_CAPACITY)
 _OFF_BASE = wp.constant(2 * ITEM_CAPACITY + MAX_CELL_PARTICLES)
 _OFFW_BASE = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
-#: the owner layout's per-particle candidate lists share the item region of the shared ints, their counts follow
-_LIST_INTS = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
+#: the owner layout's per-particle candidate lists (particle p's at p * lcap, lcap = 800 // count, at most 128)
+#: take the shared ints of the item layout's codes, incoming pairs, counts and offsets; their counts follow
+LIST_INTS = 2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES
+_LIST_INTS = wp.constant(LIST_INTS)
 _LIST_COUNT = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
 _TWO_FIFTHS = wp.constant(wp.float64(0.4))
 _P1 = wp.constant(2048)
@@ -227,7 +236,8 @@ def _clock() -> wp.int64:
 
 #: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
 #: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
-#: advances of the stages, in the write-back and reduction, and in all
+#: advances of the stages, in the write-back and reduction, and in all (the owner layout's stages are one phase,
+#: counted as "stage items"; its "stage sums" stay 0)
 CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "total")
 CLOCK_COLUMNS = len(CLOCK_PHASES)
 
@@ -433,16 +443,18 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
         ):
             """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
             threads: at a list rebuild particle ``p`` is served by group ``p % groups``, lane ``sub`` of a
-            group testing every ``lanes``-th candidate; at a stage thread ``local`` evaluates every
-            ``block_dim``-th contact item, then the same groups sum their particles' items and advance them).
+            group testing every ``lanes``-th candidate; at a stage, in the item layout, thread ``local`` evaluates
+            every ``block_dim``-th contact item, then the same groups sum their particles' items and advance them;
+            in the owner layout the groups evaluate, sum and advance their particles at once).
 
             ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
             the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``), adds 1 to
             ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
             lists, rebuilt every ``list_steps`` steps, may then have missed a contact) and to ``flag_out[1]``
-            for every rebuild with more than ``ITEM_CAPACITY`` items (contacts then dropped). Particle state
+            for every rebuild with more than ``ITEM_CAPACITY`` items (item layout) or for every particle with more
+            candidates than its list holds (owner layout; contacts then dropped). Particle state
             arrays are read at the start and written at the end. With ``eval_only`` (and ``n_sub`` 1) it
-            advances nothing: it builds the items of the current state and writes that state's cell reaction
+            advances nothing: it builds the lists of the current state and writes that state's cell reaction
             force [N], moment [N m] and contact elastic energy [J] into columns 0, 1 and 4 of
             ``cell_int_out`` (the layout of ``State.cell_load``), for the recorder.
             """

@@ -209,20 +209,21 @@ def _static_shared_bytes(cubin: bytes) -> int:
     return total
 
 
-@pytest.mark.parametrize("max_threads,min_blocks,precision",
-                         [(32, 1, "float64"), (128, 4, "float64"), (256, 1, "float64"), (512, 1, "float64"),
-                          (512, 1, "float32")])
-def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_threads, min_blocks, precision):
+@pytest.mark.parametrize("max_threads,min_blocks,precision,layout",
+                         [(32, 1, "float64", "items"), (128, 4, "float64", "items"), (256, 1, "float64", "items"),
+                          (512, 1, "float64", "items"), (512, 1, "float32", "items"), (128, 4, "float64", "owner"),
+                          (512, 1, "float64", "owner")])
+def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_threads, min_blocks, precision, layout):
     """The CUDA kernel keeps the cell state, the contact items and the tile scratch in static shared memory,
     which a block may hold at most 48 KiB of: compiled for sm_90 by NVRTC here (no GPU needed) at the largest
     block of each launch bound the solver picks, its ``.nv.shared`` sections must fit, or every CUDA launch would
     fail (measured at b2db789: 45,632 B at 32 threads to 48,464 B at 512, 688 B under the limit: one more
-    double of ``STRIDE`` per particle costs 384 B)."""
+    double of ``STRIDE`` per particle costs 384 B; the owner layout uses the same buffers)."""
     import warp as wp
 
     from warpdamp.kernels.subcycle import subcycle_particles_kernel
 
-    kernel = subcycle_particles_kernel(max_threads, min_blocks, precision)
+    kernel = subcycle_particles_kernel(max_threads, min_blocks, precision, layout=layout)
     saved = kernel.module.options.get("block_dim")
     kernel.module.options["block_dim"] = max_threads
     try:

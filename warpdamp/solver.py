@@ -301,7 +301,8 @@ class SolverSubcycle:
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
-        # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity
+        # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity (items
+        # layout) or particle lists over their room (owner layout)
         self.flag = wp.zeros(2, dtype=wp.int32, device=d)
         # the cycles per phase of each cell's particle launches, summed (profiling builds, ``phase_clocks``)
         self.clock = wp.zeros((max(model.n_cells, 1) if phase_clocks else 1, CLOCK_COLUMNS), dtype=wp.int64, device=d)
@@ -314,14 +315,17 @@ class SolverSubcycle:
         self._ready = set()
 
     def check(self):
-        """Raise if a particle moved too fast for the contact lists, or a cell's contact candidates
-        overflowed the kernel's item capacity, since the solver was made."""
-        from .kernels.subcycle import ITEM_CAPACITY
+        """Raise if a particle moved too fast for the contact lists, or the contact candidates overflowed the
+        kernel's room for them (a cell's items, or a particle's list), since the solver was made."""
+        from .kernels.subcycle import ITEM_CAPACITY, LIST_INTS, MAX_CANDIDATES
 
         n, over = (int(x) for x in self.flag.numpy()[:2])
         if over:
-            raise RuntimeError(f"subcycled coupling: {over} contact-list rebuilds found more than {ITEM_CAPACITY} "
-                               "contact candidates in a cell, so contacts were dropped and the record after "
+            room = (f"{over} contact-list rebuilds found more than {ITEM_CAPACITY} contact candidates in a cell"
+                    if self.layout == "items" else
+                    f"{over} particle lists at rebuilds held more contact candidates than their room "
+                    f"({LIST_INTS} // particles of the cell, at most {MAX_CANDIDATES})")
+            raise RuntimeError(f"subcycled coupling: {room}, so contacts were dropped and the record after "
                                "that point is not valid; use the per-stage coupling (run.coupling = \"stage\")")
         if n:
             raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 list_steps dt) = "
