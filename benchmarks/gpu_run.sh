@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|layouts|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|layouts|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -78,6 +78,20 @@ for what in "${@:-all}"; do
     done
     T=200 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
       --variants 4:float64:16:items,4:float64:16:owner ;;
+  esac
+  case $what in
+  lean)
+    # the least that compares the layouts: this tree's two layouts (one case, then a 16-case batch) in one process,
+    # then each baseline of .device/base once, on the driven bed of a record
+    T=${T1:-240} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,8:float64:1:items,4:float64:16:owner,4:float64:16:items
+    for tarball in "$repo"/.device/base/*.tar; do
+      [ -f "$tarball" ] || continue
+      name=$(basename "$tarball" .tar)
+      echo "baseline $name:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
+        --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 --variants 8:float64:1
+    done ;;
   esac
   case $what in
   cudatests)
