@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
     ("drive", "type", "hammer", "one of"),
     ("run", "contact_precision", "float32", "subcycled coupling"),
     ("run", "contact_precision", "float16", "one of"),
+    ("run", "contact_layout", "pairs", "one of"),
 ])
 def test_bad_values_name_the_key(section, key, value, words):
     with pytest.raises(ConfigError) as info:

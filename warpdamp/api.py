@@ -335,10 +335,12 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         if run_c["coupling"] == "subcycle" and not bare:
             from .solver import SolverSubcycle
 
+            layout = run_c.get("contact_layout", "auto")
             solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
-                                    use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"])
+                                    use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"],
+                                    layout=None if layout == "auto" else layout)
             summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
-                                   f"{solver.contact_precision} contact law)")
+                                   f"{solver.contact_precision} contact law, {solver.layout} layout)")
         else:
             summary["coupling"] = "stage"
         t1 = _time.perf_counter()

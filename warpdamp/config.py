@@ -98,6 +98,7 @@ SCHEMA = {
         "subcycle_steps": (10, _POS),  # [-] coupling "subcycle": particle steps per beam update
         "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per particle, a power of 2 up to 32 (0: automatic)
         "contact_precision": ("float64", ("float64", "float32")),  # coupling "subcycle": contact-law arithmetic
+        "contact_layout": ("auto", ("auto", "items", "owner")),  # coupling "subcycle": the particle kernel's contact work
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
