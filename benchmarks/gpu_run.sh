@@ -83,15 +83,17 @@ for what in "${@:-all}"; do
   lean)
     # the least that compares the layouts: this tree's two layouts (one case, then a 16-case batch) in one process,
     # then each baseline of .device/base once, on the driven bed of a record
-    T=${T1:-240} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 \
-      --variants 8:float64:1:owner,8:float64:1:items,4:float64:16:owner,4:float64:16:items
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,8:float64:1:items
     for tarball in "$repo"/.device/base/*.tar; do
       [ -f "$tarball" ] || continue
       name=$(basename "$tarball" .tar)
       echo "baseline $name:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
+      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=100 bench --balls 28 --settle 0.05 \
         --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 --variants 8:float64:1
-    done ;;
+    done
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 4:float64:16:owner,4:float64:16:items ;;
   esac
   case $what in
   cudatests)
