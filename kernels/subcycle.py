@@ -323,6 +323,23 @@ def _tilt(cs0: wp.float64, sn0: wp.float64, th0: wp.float64, d: wp.float64):
 
 
 @wp.func
+def _group_sum_ft(f: wp.vec3d, tq: wp.vec3d, lanes: wp.int32):
+    """The force and torque summed over this thread's group (:func:`_group_sum`; unchanged for one lane)."""
+    if lanes == 1:
+        return f, tq
+    ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), lanes)
+    return wp.vec3d(ft[0], ft[1], ft[2]), wp.vec3d(ft[3], ft[4], ft[5])
+
+
+@wp.func
+def _wall_terms(i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64, bh: wp.float64,
+                fz: wp.float64, mx: wp.float64, wd: wp.float64, thd: wp.float64):
+    """A plane contact's weighted terms added to the interval integrals of the cell's reaction force and moment
+    and of their powers on the cell (``INTERVAL_COLUMNS`` 0, 1, 5, 6)."""
+    return i_fz + bh * fz, i_mx + bh * mx, i_pz + bh * fz * wd, i_pm + bh * mx * thd
+
+
+@wp.func
 def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
              h6: wp.float64, dt: wp.float64, gravity: wp.vec3d):
     """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
@@ -692,9 +709,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         hw = wp.float64(1.0)  # the particle's share of the contact's energy
                                         if k < count:
                                             bk = k * _STRIDE
-                                            touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
-                                                pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3),
-                                                _sh_vec(bk + rd + 6), _sh(bk + 36), _sh(bk + 37))
+                                            geo = contact.pair_geometry(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                        _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
+                                                                        _sh(bk + 36), _sh(bk + 37))
+                                            touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = geo
                                             kf = kpp
                                             al = a_pp
                                             mu = mu_pp
@@ -722,10 +740,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                                 # reaction on the cell: -fc at the contact point
                                                 fz = -fc[2]
                                                 mx = -(arm[1] * fc[2] - arm[2] * fc[1])
-                                                i_fz = i_fz + bh * fz
-                                                i_mx = i_mx + bh * mx
-                                                i_pz = i_pz + bh * fz * wd
-                                                i_pm = i_pm + bh * mx * thd
+                                                i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx,
+                                                                                     wd, thd)
                                     elif k < count:
                                         bk = k * _STRIDE
                                         fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
@@ -741,23 +757,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             i_u = i_u + u
                                     else:
                                         kp = k - count
-                                        fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
-                                                                                    plane_offset[kp], w, cs, sn, wd, thd,
-                                                                                    kpw, a_pw, mu_pw, friction_rate)
+                                        fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi,
+                                                                                    plane_normal[kp], plane_offset[kp],
+                                                                                    w, cs, sn, wd, thd, kpw, a_pw,
+                                                                                    mu_pw, friction_rate)
                                         f = f + fc
                                         tq = tq + tc
-                                        i_fz = i_fz + bh * fz
-                                        i_mx = i_mx + bh * mx
-                                        i_pz = i_pz + bh * fz * wd
-                                        i_pm = i_pm + bh * mx * thd
+                                        i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd,
+                                                                             thd)
                                         i_pn = i_pn + bh * pn
                                         i_pf = i_pf + bh * pf
                                         if last:
                                             i_u = i_u + u
-                            if ln > 1:
-                                ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
-                                f = wp.vec3d(ft[0], ft[1], ft[2])
-                                tq = wp.vec3d(ft[3], ft[4], ft[5])
+                            f, tq = _group_sum_ft(f, tq, ln)
                             if p < count and sub == 0 and eval_only == 0:
                                 v = _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity)
                                 if wp.dot(v, v) > v_lim * v_lim:
@@ -803,10 +815,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi, plane_normal[kp],
                                                                             plane_offset[kp], w, cs, sn, wd, thd, kpw,
                                                                             a_pw, mu_pw, friction_rate)
-                                i_fz = i_fz + bh * fz
-                                i_mx = i_mx + bh * mx
-                                i_pz = i_pz + bh * fz * wd
-                                i_pm = i_pm + bh * mx * thd
+                                i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd, thd)
                                 i_pn = i_pn + bh * pn
                                 i_pf = i_pf + bh * pf
                                 if last:
@@ -852,10 +861,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             ib = _ITEM_BASE + e * _ITEM_STRIDE
                                             f = f + _sh_vec(ib)
                                             tq = tq + _sh_vec(ib + 3)
-                            if ln > 1:
-                                ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), ln)
-                                f = wp.vec3d(ft[0], ft[1], ft[2])
-                                tq = wp.vec3d(ft[3], ft[4], ft[5])
+                            f, tq = _group_sum_ft(f, tq, ln)
                             if p >= count or sub != 0:
                                 continue
                             # RK4 stage of the particle
