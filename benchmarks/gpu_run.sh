@@ -30,6 +30,17 @@ git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
 bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
+# every baseline package of .device/base timed by this commit's bench_paper.py (its synchronization and options),
+# one case for SIM seconds:  baselines SIM
+baselines() {
+  for tarball in "$repo"/.device/base/*.tar; do
+    [ -f "$tarball" ] || continue
+    name=$(basename "$tarball" .tar)
+    echo "baseline $name:" | tee -a "$OUT/bench.txt"
+    PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time "$1" \
+      --subcycle-steps 10 --variants 8:float64:1
+  done
+}
 for what in "${@:-all}"; do
   case $what in
   quick)
@@ -51,14 +62,7 @@ for what in "${@:-all}"; do
     # this commit against the baselines of .device/base, alternating, on the driven bed of a record
     for i in 1 2; do
       T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      for tarball in "$repo"/.device/base/*.tar; do
-        [ -f "$tarball" ] || continue
-        name=$(basename "$tarball" .tar)
-        echo "baseline $name:" | tee -a "$OUT/bench.txt"
-        # the baseline package timed by this commit's bench_paper.py (its synchronization and options)
-        PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
-          --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      done
+      baselines 0.05
     done ;;
   esac
   case $what in
@@ -68,13 +72,7 @@ for what in "${@:-all}"; do
     for i in 1 2; do
       T=150 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
         --variants 8:float64:1:items,8:float64:1:owner
-      for tarball in "$repo"/.device/base/*.tar; do
-        [ -f "$tarball" ] || continue
-        name=$(basename "$tarball" .tar)
-        echo "baseline $name:" | tee -a "$OUT/bench.txt"
-        PYTHONPATH=/tmp/w:/tmp/wdb_$name T=120 bench --balls 28 --settle 0.05 \
-          --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      done
+      baselines 0.05
     done
     T=200 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
       --variants 4:float64:16:items,4:float64:16:owner ;;
@@ -85,13 +83,7 @@ for what in "${@:-all}"; do
     # then each baseline of .device/base once, on the driven bed of a record
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 \
       --variants 8:float64:1:owner,8:float64:1:items
-    for tarball in "$repo"/.device/base/*.tar; do
-      [ -f "$tarball" ] || continue
-      name=$(basename "$tarball" .tar)
-      echo "baseline $name:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=100 bench --balls 28 --settle 0.05 \
-        --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 --variants 8:float64:1
-    done
+    baselines 0.03
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
       --variants 4:float64:16:owner,4:float64:16:items ;;
   esac
