@@ -315,7 +315,8 @@ def test_owner_layout_equals_the_item_layout(device):
             assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), name
     ea, eb = a.energy.numpy()[0], b.energy.numpy()[0]
     assert ea[2] > 0 and ea[3] > 0
-    np.testing.assert_allclose(eb, ea, rtol=1e-11, atol=1e-14 * np.max(np.abs(ea)))
+    tol = 1e-11 if device == "cpu" else 1e-8  # on CUDA the two trajectories differ from the last bits on
+    np.testing.assert_allclose(eb, ea, rtol=tol, atol=1e-3 * tol * np.max(np.abs(ea)))
     assert SolverSubcycle(model).layout == ("owner" if device == "cpu" else "items")
     with pytest.raises(ValueError, match="items or owner"):
         SolverSubcycle(model, layout="pairs")
