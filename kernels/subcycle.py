@@ -341,10 +341,11 @@ def _wall_terms(i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.f
 
 @wp.func
 def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
-             h6: wp.float64, dt: wp.float64, gravity: wp.vec3d):
+             h6: wp.float64, dt: wp.float64, gravity: wp.vec3d, v_lim: wp.float64, flag_out: wp.array[wp.int32]):
     """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
     ``f`` [N] and torque ``tq`` [N m]: its next stage state into buffer ``wr`` (and, at the last stage, the new
-    base state, the RK4 sums cleared); returns the velocity written [m/s]."""
+    base state, the RK4 sums cleared); adds 1 to ``flag_out[0]`` if the velocity written is above ``v_lim``
+    [m/s] (the contact lists' speed guard)."""
     zero = wp.float64(0.0)
     zv = wp.vec3d(zero, zero, zero)
     dq = _sh_vec(bp + rd + 3)
@@ -376,7 +377,8 @@ def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d,
         _sh_set_vec(bp + 27, zv)
         _sh_set_vec(bp + 30, zv)
         _sh_set_vec(bp + 33, zv)
-    return v
+    if wp.dot(v, v) > v_lim * v_lim:
+        wp.atomic_add(flag_out, 0, 1)
 
 
 @wp.func
@@ -771,9 +773,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             i_u = i_u + u
                             f, tq = _group_sum_ft(f, tq, ln)
                             if p < count and sub == 0 and eval_only == 0:
-                                v = _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity)
-                                if wp.dot(v, v) > v_lim * v_lim:
-                                    wp.atomic_add(flag_out, 0, 1)
+                                _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
@@ -865,9 +865,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             if p >= count or sub != 0:
                                 continue
                             # RK4 stage of the particle
-                            v = _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity)
-                            if wp.dot(v, v) > v_lim * v_lim:
-                                wp.atomic_add(flag_out, 0, 1)
+                            _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()

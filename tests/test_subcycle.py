@@ -70,6 +70,17 @@ def _copy(model, st):
     return out
 
 
+def _assert_same_run(a, b, names, device):
+    """States ``a`` and ``b`` bitwise equal on the CPU (one lane sums in the same order), within 1e-9 of their
+    scale on CUDA (where the lanes split the sums differently)."""
+    for name in names:
+        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
+        if device == "cpu":
+            assert np.array_equal(x, y), name
+        else:
+            assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(y)), name
+
+
 @pytest.mark.parametrize("layout", ["items", "owner"])
 def test_contact_lists_miss_no_contact(device, layout):
     """The per-step contact lists with the default skin give the same run as lists holding every cell
@@ -80,12 +91,7 @@ def test_contact_lists_miss_no_contact(device, layout):
     a, b = _copy(model, st), _copy(model, st)
     SolverSubcycle(model, n_sub=5, layout=layout).step(a, 500)
     SolverSubcycle(model, n_sub=5, skin=1.0, layout=layout).step(b, 500)
-    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"):
-        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
-        if device == "cpu":
-            assert np.array_equal(x, y), name
-        else:
-            assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(y)), name
+    _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"), device)
 
 
 @pytest.mark.parametrize("layout", ["items", "owner"])
@@ -307,12 +313,7 @@ def test_owner_layout_equals_the_item_layout(device):
     owner = SolverSubcycle(model, n_sub=5, layout="owner")
     owner.step(b, 300)
     owner.check()
-    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd"):
-        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
-        if device == "cpu":
-            assert np.array_equal(x, y), name
-        else:
-            assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x)), name
+    _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd"), device)
     ea, eb = a.energy.numpy()[0], b.energy.numpy()[0]
     assert ea[2] > 0 and ea[3] > 0
     tol = 1e-11 if device == "cpu" else 1e-8  # on CUDA the two trajectories differ from the last bits on
