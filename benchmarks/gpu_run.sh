@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|layouts|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -64,18 +64,6 @@ for what in "${@:-all}"; do
       T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
       baselines 0.05
     done ;;
-  esac
-  case $what in
-  layouts)
-    # the two contact layouts of this tree against the baselines of .device/base, alternating, on the driven bed
-    # of a record; then a 16-case batch in each layout
-    for i in 1 2; do
-      T=150 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
-        --variants 8:float64:1:items,8:float64:1:owner
-      baselines 0.05
-    done
-    T=200 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 4:float64:16:items,4:float64:16:owner ;;
   esac
   case $what in
   lean)
