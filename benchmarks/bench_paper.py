@@ -178,19 +178,20 @@ def main(argv=None):
     p.add_argument("--json", help="append the result as a JSON line to this file")
     p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
-    p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT][,...] "
-                   "(e.g. 8:float64:1,4:float32:16:owner); --cases, --lanes, --contact-precision and --layout are "
-                   "then ignored")
+    p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT[:MINBLOCKS]][,...] "
+                   "(e.g. 8:float64:1,4:float32:16:owner,1:float64:16:owner:10); --cases, --lanes, "
+                   "--contact-precision and --layout are then ignored, and --min-blocks where MINBLOCKS is given")
     a = p.parse_args(argv)
     if a.variants:
         for v in a.variants.split(","):
             lanes, prec, cases, *rest = v.split(":")
             _report(a, bench(a.device, a.balls, int(cases), a.sim_time, graph=not a.no_cuda_graph,
                              record_rate=a.record_rate,
-                             coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes), min_blocks=a.min_blocks,
+                             coupling="subcycle", n_sub=a.subcycle_steps, lanes=int(lanes),
+                             min_blocks=int(rest[1]) if len(rest) > 1 else a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
-                             layout=rest[0] if rest else None))
+                             layout=rest[0] if rest and rest[0] else None))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,

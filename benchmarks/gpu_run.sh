@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|batches|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -74,6 +74,15 @@ for what in "${@:-all}"; do
     baselines 0.03
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
       --variants 4:float64:16:owner,4:float64:16:items ;;
+  esac
+  case $what in
+  batches)
+    # 16-case batches of the owner layout packed by lanes and resident blocks (one lane and 10 blocks per SM: all
+    # 1280 cells in one wave), then the one-lane kernel for one case
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 1:float64:16:owner:10,2:float64:16:owner:5,1:float64:16:owner:8,1:float32:16:owner:10
+    T=${T1:-120} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 1:float64:1:owner:1,2:float64:1:owner:1 ;;
   esac
   case $what in
   cudatests)

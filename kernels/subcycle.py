@@ -64,7 +64,6 @@ ITEM_STRIDE = 9
 _STRIDE = wp.constant(STRIDE)
 _ITEM_STRIDE = wp.constant(ITEM_STRIDE)
 _ITEM_CAP = wp.constant(ITEM_CAPACITY)
-_ITEM_BASE = wp.constant(MAX_CELL_PARTICLES * STRIDE)
 #: candidates a particle may have (cell mates plus planes): the item code's radix
 MAX_CANDIDATES = 128
 _CODE = wp.constant(MAX_CANDIDATES)
@@ -103,9 +102,9 @@ def block_sync():
 
 _SHARED_F64 = f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
+__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE}];
 #else
-static double buf[{MAX_CELL_PARTICLES * STRIDE + ITEM_CAPACITY * ITEM_STRIDE}];
+static double buf[{MAX_CELL_PARTICLES * STRIDE}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
@@ -116,6 +115,24 @@ return buf[idx];
 def _shared_f64(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
     """The block's shared particle state (CUDA shared memory; a static buffer on the CPU, whose launches
     run one block at a time): element ``idx``, set to ``val`` first when ``write``. No barrier."""
+    ...
+
+
+_SHARED_ITEM = f"""
+#if defined(__CUDA_ARCH__)
+__shared__ double buf[{ITEM_CAPACITY * ITEM_STRIDE}];
+#else
+static double buf[{ITEM_CAPACITY * ITEM_STRIDE}];
+#endif
+if (write) buf[idx] = val;
+return buf[idx];
+"""
+
+
+@wp.func_native(_SHARED_ITEM)
+def _shared_item(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
+    """The block's shared contact-item results of the item layout (as :func:`_shared_f64`, its own buffer, so
+    that the owner layout, which never calls it, holds no room for them: 25 kB less shared memory a block)."""
     ...
 
 
@@ -253,6 +270,19 @@ def _sh_set_vec(idx: wp.int32, v: wp.vec3d):
     _shared_f64(idx, v[0], 1)
     _shared_f64(idx + 1, v[1], 1)
     _shared_f64(idx + 2, v[2], 1)
+
+
+@wp.func
+def _item_vec(idx: wp.int32):
+    return wp.vec3d(_shared_item(idx, wp.float64(0.0), 0), _shared_item(idx + 1, wp.float64(0.0), 0),
+                    _shared_item(idx + 2, wp.float64(0.0), 0))
+
+
+@wp.func
+def _item_set_vec(idx: wp.int32, v: wp.vec3d):
+    _shared_item(idx, v[0], 1)
+    _shared_item(idx + 1, v[1], 1)
+    _shared_item(idx + 2, v[2], 1)
 
 
 @wp.func
@@ -820,10 +850,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 i_pf = i_pf + bh * pf
                                 if last:
                                     i_u = i_u + u
-                            ib = _ITEM_BASE + it * _ITEM_STRIDE
-                            _sh_set_vec(ib, fc)
-                            _sh_set_vec(ib + 3, tc)
-                            _sh_set_vec(ib + 6, tk)
+                            ib = it * _ITEM_STRIDE
+                            _item_set_vec(ib, fc)
+                            _item_set_vec(ib + 3, tc)
+                            _item_set_vec(ib + 6, tk)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
@@ -850,17 +880,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         if e_in + j < _ITEM_CAP:
                                             it = _shared_i32(_IN_BASE + e_in + j, 0, 0)
                                             if it >= 0:
-                                                ib = _ITEM_BASE + it * _ITEM_STRIDE
-                                                f = f - _sh_vec(ib)
-                                                tq = tq + _sh_vec(ib + 6)
+                                                ib = it * _ITEM_STRIDE
+                                                f = f - _item_vec(ib)
+                                                tq = tq + _item_vec(ib + 6)
                                     else:
                                         e = e_own + j
                                         if j >= n_in + n_own:
                                             e = e_w + j
                                         if e < _ITEM_CAP:
-                                            ib = _ITEM_BASE + e * _ITEM_STRIDE
-                                            f = f + _sh_vec(ib)
-                                            tq = tq + _sh_vec(ib + 3)
+                                            ib = e * _ITEM_STRIDE
+                                            f = f + _item_vec(ib)
+                                            tq = tq + _item_vec(ib + 3)
                             f, tq = _group_sum_ft(f, tq, ln)
                             if p >= count or sub != 0:
                                 continue
