@@ -70,7 +70,7 @@ for what in "${@:-all}"; do
     # the least that compares the layouts: this tree's two layouts (one case, then a 16-case batch) in one process,
     # then each baseline of .device/base once, on the driven bed of a record
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.03 --subcycle-steps 10 \
-      --variants 8:float64:1:owner,8:float64:1:items
+      --variants 8:float64:1:owner,8:float64:1:items,8:float32:1:owner,4:float64:1:owner
     baselines 0.03
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
       --variants 4:float64:16:owner,4:float64:16:items ;;
