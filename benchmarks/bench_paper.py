@@ -87,6 +87,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         prof.export_chrome_trace(trace)
     if hasattr(solver, "check"):
         solver.check()
+    solver.evaluate(state)  # the cell kinematics of the final state, for its fill fraction
     steps = n_blocks * rows * every
     sim = steps * model.dt
     dev = wp.get_device(device)

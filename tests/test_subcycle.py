@@ -148,7 +148,7 @@ def test_float32_contact_law_in_the_subcycled_kernel(device):
 
 
 @pytest.mark.parametrize("layout", ["items", "owner"])
-@pytest.mark.parametrize("lanes", [4, 8, 16])
+@pytest.mark.parametrize("lanes", [1, 4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     """The CUDA path of the subcycled kernel (lane groups per particle, contact items by ballots, one thread
     per item, the lanes' sums per particle, shared cell state, block barriers), run on the CPU as blocks of
@@ -224,7 +224,9 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     which a block may hold at most 48 KiB of: compiled for sm_90 by NVRTC here (no GPU needed) at the largest
     block of each launch bound the solver picks, its ``.nv.shared`` sections must fit, or every CUDA launch would
     fail (measured at b2db789: 45,632 B at 32 threads to 48,464 B at 512, 688 B under the limit: one more
-    double of ``STRIDE`` per particle costs 384 B; the owner layout uses the same buffers)."""
+    double of ``STRIDE`` per particle costs 384 B). The owner layout never touches the item results, whose buffer is
+    its own, so it must hold under 24 KiB (about 20.3 kB: ten blocks to an H100 SM's 228 KiB, a 16-case batch of
+    1280 cells in one wave), the item layout over 40 kB."""
     import warp as wp
 
     from warpdamp.kernels.subcycle import subcycle_particles_kernel
@@ -241,7 +243,11 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     cubins = list(tmp_path.glob("*.cubin"))
     assert len(cubins) == 1
     shared = _static_shared_bytes(cubins[0].read_bytes())
-    assert 20_000 < shared <= 48 * 1024
+    assert 15_000 < shared <= 48 * 1024
+    if layout == "owner":
+        assert shared < 24 * 1024
+    else:
+        assert shared > 40_000
 
 
 @pytest.mark.parametrize("layout", ["items", "owner"])
@@ -262,6 +268,10 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
         before = {k: getattr(st, k).numpy().copy() for k in ("particle_q", "particle_qd", "particle_w", "modal_q")}
         solver.evaluate(st)
         fast = st.cell_load.numpy()[:, [0, 1, 4]].copy(), st.cell_kin.numpy().copy()
+        # the recorder's evaluation (the kernel's launch alone, no cell kinematics) gives the same loads
+        st.cell_load.zero_()
+        solver.evaluate_loads(st)
+        assert np.array_equal(st.cell_load.numpy()[:, [0, 1, 4]], fast[0])
     finally:
         wp.config.enable_cpu_blocks = saved
     for k, v in before.items():

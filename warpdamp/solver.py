@@ -158,7 +158,7 @@ class RecordBuffer:
     def sample(self, solver: SolverRK4, state: State, row: int):
         """Evaluate the loads of ``state`` and write its sample into row ``row`` (one tile block per case)."""
         m = solver.model
-        solver.evaluate(state)
+        getattr(solver, "evaluate_loads", solver.evaluate)(state)
         wp.launch_tiled(record_sample, dim=[m.n_cases],
                         inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
                                 m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
@@ -346,6 +346,16 @@ class SolverSubcycle:
             self._reference.evaluate(state)
             return
         self._reference._kinematics(state, 0.0)
+        self._particles(state, 1, eval_only=True, out=state.cell_load)
+
+    def evaluate_loads(self, state: State):
+        """The cells' reaction force, moment and contact elastic energy of the current state (``cell_load``
+        columns 0, 1, 4), all a recorder sample reads: with thread blocks, once the cell predictor holds this
+        state, the kernel's eval-only launch alone (no modal stage copy and no cell kinematics, which no sample
+        reads: two graph nodes and a kernel fewer per sample); otherwise :meth:`evaluate`."""
+        if self.block_dim == 1 or id(state) not in self._ready or not self.model.n_particles:
+            self.evaluate(state)
+            return
         self._particles(state, 1, eval_only=True, out=state.cell_load)
 
     def initialize(self, state: State):
