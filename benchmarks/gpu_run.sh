@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|batches|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -100,6 +100,14 @@ for what in "${@:-all}"; do
       --record-rate 5000 --block-rows 100 --trace "$OUT/trace_5khz.json"
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 --variants 4:float64:16 \
       --trace "$OUT/trace_16.json" ;;
+  esac
+  case $what in
+  ownertrace)
+    # the device time of every kernel of a record's timed part in the owner layout: one case, a one-lane 16-case batch
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 8:float64:1:owner --trace "$OUT/trace_owner.json"
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 1:float64:16:owner:10 --trace "$OUT/trace_owner_16.json" ;;
   esac
   case $what in
   clockcheck)
