@@ -100,15 +100,21 @@ def block_sync():
     ...
 
 
-_SHARED_F64 = f"""
+def _shared_buffer(ctype: str, size: int) -> str:
+    """Native body of an accessor of a block's static shared buffer of ``size`` elements of ``ctype`` (CUDA
+    shared memory; a static buffer on the CPU, whose launches run one block at a time)."""
+    return f"""
 #if defined(__CUDA_ARCH__)
-__shared__ double buf[{MAX_CELL_PARTICLES * STRIDE}];
+__shared__ {ctype} buf[{size}];
 #else
-static double buf[{MAX_CELL_PARTICLES * STRIDE}];
+static {ctype} buf[{size}];
 #endif
 if (write) buf[idx] = val;
 return buf[idx];
 """
+
+
+_SHARED_F64 = _shared_buffer("double", MAX_CELL_PARTICLES * STRIDE)
 
 
 @wp.func_native(_SHARED_F64)
@@ -118,15 +124,7 @@ def _shared_f64(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
     ...
 
 
-_SHARED_ITEM = f"""
-#if defined(__CUDA_ARCH__)
-__shared__ double buf[{ITEM_CAPACITY * ITEM_STRIDE}];
-#else
-static double buf[{ITEM_CAPACITY * ITEM_STRIDE}];
-#endif
-if (write) buf[idx] = val;
-return buf[idx];
-"""
+_SHARED_ITEM = _shared_buffer("double", ITEM_CAPACITY * ITEM_STRIDE)
 
 
 @wp.func_native(_SHARED_ITEM)
@@ -136,15 +134,7 @@ def _shared_item(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
     ...
 
 
-_SHARED_I32 = f"""
-#if defined(__CUDA_ARCH__)
-__shared__ int buf[{2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES}];
-#else
-static int buf[{2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES}];
-#endif
-if (write) buf[idx] = val;
-return buf[idx];
-"""
+_SHARED_I32 = _shared_buffer("int", 2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES)
 
 
 @wp.func_native(_SHARED_I32)
