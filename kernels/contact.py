@@ -42,7 +42,7 @@ return 1.0 / ::sqrt(x);
 
 @wp.func_native(_RSQRT)
 def rsqrt(x: wp.float64) -> wp.float64:
-    """``1 / sqrt(x)`` for ``x`` in float32's normal range (within 2 ulp on CUDA: see the note above)."""
+    """``1 / sqrt(x)`` for ``x`` in float32's normal range (within 1 ulp on CUDA: see the note above)."""
     ...
 
 
@@ -85,7 +85,7 @@ return 1.0 / ::sqrt(::sqrt(x));
 
 @wp.func_native(_RQRT)
 def rqrt(x: wp.float64) -> wp.float64:
-    """``x^(-1/4)`` for ``x`` in float32's normal range (within 2 ulp on CUDA): the overlap's roots of the Tsuji
+    """``x^(-1/4)`` for ``x`` in float32's normal range (within 1 ulp on CUDA): the overlap's roots of the Tsuji
     law, ``delta^(1/2) = delta u^2`` and ``delta^(1/4) = delta^(1/2) u``, from one chain."""
     ...
 
@@ -114,20 +114,6 @@ def recip(x: wp.float64) -> wp.float64:
 
 
 @wp.func
-def tsuji_normal_force(delta: wp.float64, delta_dot: wp.float64, kn: wp.float64, eta: wp.float64):
-    """Magnitude of the Tsuji normal contact force [N] (paper Eq. 16, with Tsuji 1992's sqrt(m* k_n)):
-
-    F = k_n delta^(3/2) + eta delta^(1/4) delta_dot,   eta = alpha sqrt(m* k_n)   [N s m^-5/4],
-
-    clipped at zero so that a separating contact does not attract. ``delta`` [m] is the overlap
-    (> 0 in contact), ``delta_dot`` [m/s] its rate (> 0 approaching).
-    """
-    sq = wp.sqrt(delta)
-    f = kn * delta * sq + eta * wp.sqrt(sq) * delta_dot
-    return wp.max(f, _ZERO)
-
-
-@wp.func
 def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64):
     """Tangential force [N] opposing the tangential slip velocity ``v_t`` [m/s] (paper Eqs. 21-23).
 
@@ -146,14 +132,15 @@ def coulomb_friction(v_t: wp.vec3d, fn: wp.float64, mu: wp.float64, m_eff: wp.fl
 @wp.func
 def tsuji_force_roots(delta: wp.float64, sq: wp.float64, q: wp.float64, delta_dot: wp.float64, kn: wp.float64,
                       eta: wp.float64):
-    """:func:`tsuji_normal_force` given the overlap's roots ``sq = delta^(1/2)`` and ``q = delta^(1/4)``."""
+    """Magnitude of the Tsuji normal contact force [N] (paper Eq. 16, with Tsuji 1992's sqrt(m* k_n)):
+
+    F = k_n delta^(3/2) + eta delta^(1/4) delta_dot,   eta = alpha sqrt(m* k_n)   [N s m^-5/4],
+
+    clipped at zero so that a separating contact does not attract, given the overlap ``delta`` [m] (> 0 in
+    contact) and its roots ``sq = delta^(1/2)``, ``q = delta^(1/4)``; ``delta_dot`` [m/s] is its rate (> 0
+    approaching). The elastic energy of the contact is ``2/5 k_n delta^(5/2)``.
+    """
     return wp.max(kn * delta * sq + eta * q * delta_dot, _ZERO)
-
-
-@wp.func
-def elastic_energy(delta: wp.float64, kn: wp.float64):
-    """Hertz elastic energy stored in a contact [J]: U = 2/5 k_n delta^(5/2)."""
-    return wp.float64(0.4) * kn * delta * delta * wp.sqrt(delta)
 
 
 @wp.func

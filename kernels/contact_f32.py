@@ -47,7 +47,7 @@ def to_f64(v: wp.vec3f):
 
 @wp.func
 def tsuji_normal_force(delta: wp.float32, delta_dot: wp.float32, kn: wp.float32, eta: wp.float32):
-    """Float32 :func:`warpdamp.kernels.contact.tsuji_normal_force` (paper Eq. 16, Tsuji 1992's
+    """Float32 :func:`warpdamp.kernels.contact.tsuji_force_roots` (paper Eq. 16, Tsuji 1992's
     sqrt(m* k_n)): F = max(0, k_n delta^(3/2) + eta delta^(1/4) delta_dot) [N]."""
     sq = wp.sqrt(delta)
     f = kn * delta * sq + eta * wp.sqrt(sq) * delta_dot
