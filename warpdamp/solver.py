@@ -141,6 +141,10 @@ class SolverRK4:
                                state.particle_f, state.particle_t, state.particle_reaction)
         self._reduce(state)
 
+    def evaluate_loads(self, state: State):
+        """:meth:`evaluate` (the per-stage evaluation computes the loads through the cell kinematics)."""
+        self.evaluate(state)
+
 
 class RecordBuffer:
     """Device buffers for ``capacity`` recorder samples of every case."""
@@ -158,7 +162,7 @@ class RecordBuffer:
     def sample(self, solver: SolverRK4, state: State, row: int):
         """Evaluate the loads of ``state`` and write its sample into row ``row`` (one tile block per case)."""
         m = solver.model
-        getattr(solver, "evaluate_loads", solver.evaluate)(state)
+        solver.evaluate_loads(state)
         wp.launch_tiled(record_sample, dim=[m.n_cases],
                         inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
                                 m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
@@ -340,22 +344,23 @@ class SolverSubcycle:
         reaction force, moment and contact elastic energy (``cell_load`` columns 0, 1, 4, which the recorder
         and :meth:`initialize` read); otherwise the per-stage reference evaluation, which on the one-thread
         CPU block costs no more than the kernel's list rebuild (``benchmarks/profile_subcycle.py``)."""
-        wp.copy(state.stage_mq, state.modal_q)
-        wp.copy(state.stage_mqd, state.modal_qd)
-        if self.block_dim == 1 or id(state) not in self._ready or not self.model.n_particles:
-            self._reference.evaluate(state)
-            return
-        self._reference._kinematics(state, 0.0)
-        self._particles(state, 1, eval_only=True, out=state.cell_load)
+        self.evaluate_loads(state, kinematics=True)
 
-    def evaluate_loads(self, state: State):
+    def evaluate_loads(self, state: State, kinematics: bool = False):
         """The cells' reaction force, moment and contact elastic energy of the current state (``cell_load``
         columns 0, 1, 4), all a recorder sample reads: with thread blocks, once the cell predictor holds this
-        state, the kernel's eval-only launch alone (no modal stage copy and no cell kinematics, which no sample
-        reads: two graph nodes and a kernel fewer per sample); otherwise :meth:`evaluate`."""
-        if self.block_dim == 1 or id(state) not in self._ready or not self.model.n_particles:
-            self.evaluate(state)
+        state, the kernel's eval-only launch alone, and the modal stage copy and the cell kinematics only with
+        ``kinematics`` (:meth:`evaluate`; a sample skips them: two graph nodes and a kernel fewer); otherwise
+        the per-stage evaluation, which computes all of them."""
+        in_kernel = self.block_dim > 1 and id(state) in self._ready and self.model.n_particles
+        if kinematics or not in_kernel:
+            wp.copy(state.stage_mq, state.modal_q)
+            wp.copy(state.stage_mqd, state.modal_qd)
+        if not in_kernel:
+            self._reference.evaluate(state)
             return
+        if kinematics:
+            self._reference._kinematics(state, 0.0)
         self._particles(state, 1, eval_only=True, out=state.cell_load)
 
     def initialize(self, state: State):
