@@ -129,16 +129,17 @@ def main(argv=None):
         if drive_s > 0:
             base.step(state, int(round(drive_s / model.dt / 10)) * 10)
         base.initialize(state)
-        # the state every variant starts from, and the cell polynomials of the interval it times
+        # the state every variant starts from, and the modal accelerations of the cell predictor of the interval it
+        # times (the launches below do not close the interval: the modal state stays)
         q0, qd0, w0 = (x.numpy().copy() for x in (state.particle_q, state.particle_qd, state.particle_w))
-        coef = base.cell_coef.numpy().copy()
+        qdd = base.modal_qdd.numpy().copy()
         n_pairs, max_pairs, n_closed = items(model, state, 0.1 * r)
         for label, kw, n_sub in (("default", {}, 10), ("lists every 10 steps", {"list_steps": 10}, 10),
                                  ("lists every step", {"list_steps": 1}, 10), ("skin r/1000", {"skin": 1e-3 * r}, 10),
                                  ("skin r/4", {"skin": 0.25 * r}, 10), ("float32 law", {"contact_precision": "float32"}, 10),
                                  ("no contact law", {"law": null_law}, 10), ("zero steps", {}, 0)):
             s = SolverSubcycle(model, 10, lanes=a.lanes, **kw)
-            s.cell_coef.assign(coef)
+            s.modal_qdd.assign(qdd)
 
             def reset():
                 state.particle_q.assign(q0)
@@ -178,7 +179,7 @@ def main(argv=None):
             from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES
 
             s = SolverSubcycle(model, 10, lanes=a.lanes, phase_clocks=True)
-            s.cell_coef.assign(coef)
+            s.modal_qdd.assign(qdd)
             reset()
             s._particles(state, 10)  # load the kernel
             reset()

@@ -1,20 +1,21 @@
 """The subcycled coupling (an option; per-stage RK4 in :mod:`.modal` is the reference).
 
-The beam is advanced once per coupling interval of ``n_sub`` particle steps:
+The beam is advanced once per coupling interval of ``n_sub`` particle steps, and the whole interval is one
+launch of ``subcycle_particles``, one thread block per cell (a graph node costs ~5 µs on an H100, a tenth of
+an interval):
 
-1. the cell predictor (the first blocks of ``close_interval``): each cell's heave and tilt over the coming
-   interval as the Taylor polynomial of the modal state at its start, ``w(tau) = w + w_d tau + w_dd tau^2 / 2``
-   (and the same for theta), with the modal accelerations from the modal equations under the latest cell loads;
-2. ``subcycle_particles``: ``n_sub`` RK4 steps of all particles of a cell against that motion inside one
-   launch, one thread block per cell; it returns the cell's interval integrals of its reactions and
-   dissipated powers;
-3. ``modal_interval``: the exact (first-order-hold) update of every mode over the interval under the
-   drive and the interval-mean cell loads, and the modes' ledger terms of the interval;
-4. ``close_interval``: the interval's ledger of every case, and step 1 for the next interval, in one launch.
+1. the cell predictor: each block's cell heave and tilt over the coming interval as the Taylor polynomial of
+   the modal state at its start, ``w(tau) = w + w_d tau + w_dd tau^2 / 2`` (and the same for theta), with the
+   modal accelerations from the modal equations under the latest cell loads;
+2. ``n_sub`` RK4 steps of all particles of the cell against that motion; the block writes the cell's interval
+   integrals of its reactions and dissipated powers;
+3. the close: the block that finishes a case's interval last makes the exact (first-order-hold) update of
+   every mode of the case over the interval, under the drive and the interval-mean cell loads, and adds the
+   interval's ledger terms; the launch's last block advances the step counter.
 
 Inside the interval nothing but the cell's own block is touched, so the interval costs one launch of
-latency-bound work rather than a chain of launches per stage. In ``subcycle_particles`` the cell's particle
-state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group per
+latency-bound work rather than a chain of launches per stage or per interval. In ``subcycle_particles`` the
+cell's particle state lives in shared memory. Every ``list_steps`` steps, groups of ``lanes`` threads (one group per
 particle, in one warp) find each particle's candidates within a skin (cell mates and planes closer than
 ``skin``) by warp ballots. Two layouts of the contact work (``layout``):
 
@@ -97,6 +98,20 @@ WP_TILE_SYNC();
 def block_sync():
     """Barrier of the thread block (CUDA, or CPU blocks of cooperative fibers with
     ``wp.config.enable_cpu_blocks``; a no-op on a one-lane CPU block)."""
+    ...
+
+
+_FENCE = """
+#if defined(__CUDA_ARCH__)
+__threadfence();
+#endif
+"""
+
+
+@wp.func_native(_FENCE)
+def _fence():
+    """Memory fence of the device (CUDA ``__threadfence``: this thread's global writes before it are seen by every
+    block before its writes after it; a no-op on the CPU, whose launches run one block at a time)."""
     ...
 
 
@@ -411,6 +426,182 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
+@wp.func
+def _cell_predictor(
+    c: wp.int32,
+    case: wp.int32,
+    cell_psi: wp.array2d[wp.float64],
+    cell_dpsi: wp.array2d[wp.float64],
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    modal_qdd: wp.array2d[wp.float64],
+):
+    """Cell ``c``'s heave and tilt and their first two rates from the modal state of its case, summed over the
+    modes in order: ``(w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2]."""
+    w = wp.float64(0.0)
+    wd = wp.float64(0.0)
+    wdd = wp.float64(0.0)
+    th = wp.float64(0.0)
+    thd = wp.float64(0.0)
+    thdd = wp.float64(0.0)
+    for m in range(modal_q.shape[1]):
+        q = modal_q[case, m]
+        qd = modal_qd[case, m]
+        qdd = modal_qdd[case, m]
+        sp = cell_psi[c, m]
+        sl = cell_dpsi[c, m]
+        w = w + sp * q
+        wd = wd + sp * qd
+        wdd = wdd + sp * qdd
+        th = th + sl * q
+        thd = thd + sl * qd
+        thdd = thdd + sl * qdd
+    return w, wd, wdd, th, thd, thdd
+
+
+#: modes a block reduction of the interval's close sums (the length of ``_interval_vec``, whose tile scratch the
+#: kernel's own reduction sizes: a longer vector would take 1.4 kB more shared memory at 512 threads)
+_CLOSE_MODES = INTERVAL_COLUMNS
+
+
+@wp.func
+def _mode_load(c: wp.int32, m: wp.int32, cell_psi: wp.array2d[wp.float64], cell_dpsi: wp.array2d[wp.float64],
+               moment_feedback: wp.float64, i0: wp.float64, i1: wp.float64):
+    """Cell ``c``'s interval impulse on mode ``m`` [N s] (zero past the last mode)."""
+    if m >= cell_psi.shape[1]:
+        return wp.float64(0.0)
+    return cell_psi[c, m] * i0 + moment_feedback * cell_dpsi[c, m] * i1
+
+
+@wp.func
+def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
+    """The first ``n`` components of ``r`` into the shared particle buffer from ``base`` (each component by name:
+    an indexed vector would live on the stack)."""
+    if n > 0:
+        _shared_f64(base, r[0], 1)
+    if n > 1:
+        _shared_f64(base + 1, r[1], 1)
+    if n > 2:
+        _shared_f64(base + 2, r[2], 1)
+    if n > 3:
+        _shared_f64(base + 3, r[3], 1)
+    if n > 4:
+        _shared_f64(base + 4, r[4], 1)
+    if n > 5:
+        _shared_f64(base + 5, r[5], 1)
+    if n > 6:
+        _shared_f64(base + 6, r[6], 1)
+
+
+@wp.func
+def _close_case(
+    case: wp.int32,
+    local: wp.int32,
+    n_sub: wp.int32,
+    dt: wp.float64,
+    case_cell_start: wp.array[wp.int32],
+    case_cell_count: wp.array[wp.int32],
+    cell_psi: wp.array2d[wp.float64],
+    cell_dpsi: wp.array2d[wp.float64],
+    modal_omega: wp.array2d[wp.float64],
+    modal_zeta: wp.array2d[wp.float64],
+    modal_mass: wp.array2d[wp.float64],
+    drive_psi: wp.array2d[wp.float64],
+    drive_samples: wp.array2d[wp.float64],
+    drive_rate: wp.float64,
+    moment_feedback: wp.float64,
+    propagator: wp.array3d[wp.float64],
+    step_count: wp.array[wp.int64],
+    cell_int: wp.array2d[wp.float64],
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    modal_qdd: wp.array2d[wp.float64],
+    energy: wp.array2d[wp.float64],
+):
+    """The close of case ``case``'s interval, by the block (all its threads) that finished the case's interval last:
+    the exact (first-order-hold) update of every mode over the interval under the drive, linear between the
+    interval ends, plus the interval-mean cell loads (``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2),
+    Gamma_1 (2))`` of ``x = (q, q_d)``), the modal accelerations at the interval end (the next predictor's), and
+    the interval's ledger terms added to ``energy[case]``. The cells' integrals, written by other blocks of the
+    launch, are read by atomics (at the device's coherence point); the block's shared particle buffer holds the
+    reductions."""
+    nb = wp.block_dim()
+    n_modes = modal_q.shape[1]
+    zero = wp.float64(0.0)
+    c0 = case_cell_start[case]
+    n_c = case_cell_count[case]
+    interval = wp.float64(n_sub) * dt
+    # the ledger's cell terms
+    part = _interval_vec()
+    for k in range(local, n_c, nb):
+        c = c0 + k
+        part = part + _interval_vec(wp.atomic_add(cell_int, c, 2, zero), wp.atomic_add(cell_int, c, 3, zero),
+                                    wp.atomic_add(cell_int, c, 5, zero), wp.atomic_add(cell_int, c, 6, zero),
+                                    wp.atomic_add(cell_int, c, 0, zero), zero, zero)
+    tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+    if local == 0:
+        _store_sums(n_modes, tot[0], 5)
+    # the cells' impulses on the modes, 7 modes a block reduction
+    for ch in range(0, n_modes, _CLOSE_MODES):
+        part_m = _interval_vec()
+        for k in range(local, n_c, nb):
+            c = c0 + k
+            i0 = wp.atomic_add(cell_int, c, 0, zero)
+            i1 = wp.atomic_add(cell_int, c, 1, zero)
+            part_m = part_m + _interval_vec(
+                _mode_load(c, ch, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 1, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 2, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 3, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 4, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 5, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                _mode_load(c, ch + 6, cell_psi, cell_dpsi, moment_feedback, i0, i1))
+        tot_m = wp.tile_sum(wp.tile(part_m, preserve_type=True))
+        if local == 0:
+            _store_sums(ch, tot_m[0], n_modes - ch)
+    block_sync()
+    t0 = wp.float64(step_count[0]) * dt
+    f0 = catmull_rom(drive_samples, case, t0, drive_rate)
+    f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
+    hh = wp.float64(0.5) * interval
+    for m in range(local, n_modes, nb):
+        load = _shared_f64(m, zero, 0) / interval  # interval-mean modal load of the cells [N]
+        mass = modal_mass[case, m]
+        om = modal_omega[case, m]
+        two_zeta_om = wp.float64(2.0) * modal_zeta[case, m] * om
+        u0 = (drive_psi[case, m] * f0 + load) / mass
+        u1 = (drive_psi[case, m] * f1 + load) / mass
+        q = modal_q[case, m]
+        qd = modal_qd[case, m]
+        qn = (propagator[case, m, 0] * q + propagator[case, m, 1] * qd + propagator[case, m, 4] * u0
+              + propagator[case, m, 6] * u1)
+        qdn = (propagator[case, m, 2] * q + propagator[case, m, 3] * qd + propagator[case, m, 5] * u0
+               + propagator[case, m, 7] * u1)
+        modal_q[case, m] = qn
+        modal_qd[case, m] = qdn
+        modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
+        # the mode's drive work and modal damping over the interval [J] (trapezoidal)
+        _shared_f64(n_modes + 5 + 2 * m, hh * drive_psi[case, m] * (f0 * qd + f1 * qdn), 1)
+        _shared_f64(n_modes + 6 + 2 * m, hh * two_zeta_om * mass * (qd * qd + qdn * qdn), 1)
+    block_sync()
+    if local == 0:
+        dw = zero
+        dm = zero
+        for m in range(n_modes):
+            dw = dw + _shared_f64(n_modes + 5 + 2 * m, zero, 0)
+            dm = dm + _shared_f64(n_modes + 6 + 2 * m, zero, 0)
+        energy[case, 0] = energy[case, 0] + dw
+        energy[case, 1] = energy[case, 1] + dm
+        for j in range(4):
+            energy[case, 2 + j] = energy[case, 2 + j] + _shared_f64(n_modes + j, zero, 0)
+        energy[case, 6] = energy[case, 6] + hh * (f0 + f1)
+        energy[case, 7] = energy[case, 7] + _shared_f64(n_modes + 4, zero, 0)
+
+
+#: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode and 5 more)
+MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 5) // 3
+
+
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
                               phase_clocks: bool = False, law=None, lanes: int | None = None, layout: str = "items"):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
@@ -466,9 +657,28 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             skin: wp.float64,
             list_steps: wp.int32,
             eval_only: wp.int32,
-            # State in:
-            cell_coef_in: wp.array2d[wp.float64],
+            at_rest: wp.int32,
+            close: wp.int32,
+            n_cells: wp.int32,
+            case_cell_start: wp.array[wp.int32],
+            case_cell_count: wp.array[wp.int32],
+            cell_psi: wp.array2d[wp.float64],
+            cell_dpsi: wp.array2d[wp.float64],
+            modal_omega: wp.array2d[wp.float64],
+            modal_zeta: wp.array2d[wp.float64],
+            modal_mass: wp.array2d[wp.float64],
+            drive_psi: wp.array2d[wp.float64],
+            drive_samples: wp.array2d[wp.float64],
+            drive_rate: wp.float64,
+            moment_feedback: wp.float64,
+            propagator: wp.array3d[wp.float64],
             # State (in place):
+            modal_q: wp.array2d[wp.float64],
+            modal_qd: wp.array2d[wp.float64],
+            modal_qdd: wp.array2d[wp.float64],
+            energy: wp.array2d[wp.float64],
+            step_count: wp.array[wp.int64],
+            close_count: wp.array[wp.int32],
             particle_q: wp.array[wp.vec3d],
             particle_qd: wp.array[wp.vec3d],
             particle_w: wp.array[wp.vec3d],
@@ -486,8 +696,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             every ``block_dim``-th contact item, then the same groups sum their particles' items and advance them;
             in the owner layout the groups evaluate, sum and advance their particles at once).
 
-            ``cell_coef_in[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2] at
-            the interval start. Writes ``cell_int_out[c]`` (see ``INTERVAL_COLUMNS``), adds 1 to
+            The cell moves by the Taylor polynomial of its heave and tilt from the modal state at the interval start
+            (:func:`_cell_predictor`; held at rest with ``at_rest``). Writes ``cell_int_out[c]`` (see
+            ``INTERVAL_COLUMNS``), adds 1 to
             ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
             lists, rebuilt every ``list_steps`` steps, may then have missed a contact) and to ``flag_out[1]``
             for every rebuild with more than ``ITEM_CAPACITY`` items (item layout) or for every particle with more
@@ -496,6 +707,12 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             advances nothing: it builds the lists of the current state and writes that state's cell reaction
             force [N], moment [N m] and contact elastic energy [J] into columns 0, 1 and 4 of
             ``cell_int_out`` (the layout of ``State.cell_load``), for the recorder.
+
+            With ``close`` the launch also closes the interval: its grid is the ``n_cells`` cell blocks and one
+            block per case after them (which moves no particle, so that a case without cells closes too), and
+            the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
+            updates the case's modes, modal accelerations and ledger (:func:`_close_case`); the last block of
+            the launch advances ``step_count`` by ``n_sub``.
             """
             c, local = wp.tid()
             ln = lanes
@@ -504,9 +721,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             groups = wp.block_dim() / ln
             g = local / ln
             sub = local - g * ln
-            case = cell_case[c]
-            start = cell_particle_start[c]
-            count = cell_particle_count[c]
+            n_steps = n_sub
+            case = c - n_cells
+            start = wp.int32(0)
+            count = wp.int32(0)
+            if c < n_cells:
+                case = cell_case[c]
+                start = cell_particle_start[c]
+                count = cell_particle_count[c]
+            else:  # a case block of the close: no particles
+                n_steps = 0
             n_planes = plane_offset.shape[0]
             n_cand = count + n_planes
             p_end = ((count + groups - 1) / groups) * groups  # the same trip count for every lane of the block
@@ -519,13 +743,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             a_pw = case_contact[case, 3]
             mu_pp = case_contact[case, 4]
             mu_pw = case_contact[case, 5]
-            cw = cell_coef_in[c, 0]
-            cwd = cell_coef_in[c, 1]
-            cwdd = cell_coef_in[c, 2]
-            cth = cell_coef_in[c, 3]
-            cthd = cell_coef_in[c, 4]
-            cthdd = cell_coef_in[c, 5]
             zero = wp.float64(0.0)
+            cw = zero
+            cwd = zero
+            cwdd = zero
+            cth = zero
+            cthd = zero
+            cthdd = zero
+            if at_rest == 0 and c < n_cells:
+                cw, cwd, cwdd, cth, cthd, cthdd = _cell_predictor(c, case, cell_psi, cell_dpsi, modal_q, modal_qd,
+                                                                  modal_qdd)
             zv = wp.vec3d(zero, zero, zero)
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
@@ -575,7 +802,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             n_items = wp.int32(0)
             n_pairs = wp.int32(0)
             wall_base = wp.int32(0)
-            for step in range(n_sub):
+            for step in range(n_steps):
                 # contact items from the state at the start of every list_steps-th step: for every
                 # particle its cell mates and planes within the skin, all pair items of the cell first
                 # (particle-major, candidates ascending), then all wall items, so that warps evaluating
@@ -905,7 +1132,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
             tot = wp.tile_sum(wp.tile(part, preserve_type=True))
-            if local == 0:
+            if local == 0 and c < n_cells:
                 r = tot[0]
                 if eval_only != 0:  # the cell's reaction force, moment and contact elastic energy
                     cell_int_out[c, 0] = r[0]
@@ -914,6 +1141,28 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
+            if close != 0:
+                # the last of the case's blocks (its cells and its case block) to get here closes its interval
+                if local == 0:
+                    _fence()
+                    closer = wp.int32(0)
+                    if wp.atomic_add(close_count, case, 1) == case_cell_count[case]:
+                        closer = wp.int32(1)
+                        close_count[case] = 0
+                    _shared_i32(0, closer, 1)
+                block_sync()
+                if _shared_i32(0, 0, 0) != 0:
+                    _fence()
+                    _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
+                                modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
+                                moment_feedback, propagator, step_count, cell_int_out, modal_q, modal_qd, modal_qdd,
+                                energy)
+                if local == 0:
+                    _fence()
+                    n_cases = close_count.shape[0] - 1
+                    if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:
+                        step_count[0] = step_count[0] + wp.int64(n_sub)
+                        close_count[n_cases] = 0
             # the next launch reuses the shared buffers
             block_sync()
             if wp.static(clocks):
@@ -936,184 +1185,3 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
 
 _VARIANTS = {}
 _LAWS = []
-
-
-@wp.kernel
-def modal_interval(
-    # Model:
-    case_kind: wp.array[wp.int32],
-    case_cell_start: wp.array[wp.int32],
-    case_cell_count: wp.array[wp.int32],
-    cell_psi: wp.array2d[wp.float64],
-    cell_dpsi: wp.array2d[wp.float64],
-    modal_omega: wp.array2d[wp.float64],
-    modal_zeta: wp.array2d[wp.float64],
-    modal_mass: wp.array2d[wp.float64],
-    drive_psi: wp.array2d[wp.float64],
-    drive_samples: wp.array2d[wp.float64],
-    drive_rate: wp.float64,
-    moment_feedback: wp.float64,
-    propagator: wp.array3d[wp.float64],
-    interval: wp.float64,
-    # State in:
-    step: wp.array[wp.int64],
-    dt: wp.float64,
-    cell_int_in: wp.array2d[wp.float64],
-    # State (in place):
-    modal_q: wp.array2d[wp.float64],
-    modal_qd: wp.array2d[wp.float64],
-    modal_qdd: wp.array2d[wp.float64],
-    # Out:
-    mode_power_out: wp.array3d[wp.float64],
-):
-    """Exact update of mode (case, m) over one coupling interval of length ``interval`` [s] (one tile block
-    per mode, lanes over the cells): the load per unit mass is the drive, linear between the interval
-    ends, plus the interval-mean cell loads; ``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2),
-    Gamma_1 (2))`` of ``x = (q, q_d)``. Writes the modal accelerations at the interval end (for the next
-    predictor) and the interval's drive work [J], modal damping [J] and drive impulse [N s] per mode."""
-    case, m, lane = wp.tid()
-    acc = wp.float64(0.0)
-    c0 = case_cell_start[case]
-    for k in range(lane, case_cell_count[case], wp.block_dim()):
-        c = c0 + k
-        acc = acc + cell_psi[c, m] * cell_int_in[c, 0] + moment_feedback * cell_dpsi[c, m] * cell_int_in[c, 1]
-    tot = wp.tile_sum(wp.tile(acc))
-    load = tot[0] / interval  # interval-mean modal load of the cells [N]
-    if lane != 0:
-        return
-    if case_kind[case] != 0:
-        return
-    t0 = wp.float64(step[0]) * dt
-    t1 = t0 + interval
-    f0 = catmull_rom(drive_samples, case, t0, drive_rate)
-    f1 = catmull_rom(drive_samples, case, t1, drive_rate)
-    mass = modal_mass[case, m]
-    om = modal_omega[case, m]
-    two_zeta_om = wp.float64(2.0) * modal_zeta[case, m] * om
-    u0 = (drive_psi[case, m] * f0 + load) / mass
-    u1 = (drive_psi[case, m] * f1 + load) / mass
-    q = modal_q[case, m]
-    qd = modal_qd[case, m]
-    qn = propagator[case, m, 0] * q + propagator[case, m, 1] * qd + propagator[case, m, 4] * u0 + propagator[case, m, 6] * u1
-    qdn = propagator[case, m, 2] * q + propagator[case, m, 3] * qd + propagator[case, m, 5] * u0 + propagator[case, m, 7] * u1
-    modal_q[case, m] = qn
-    modal_qd[case, m] = qdn
-    modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
-    hh = wp.float64(0.5) * interval
-    mode_power_out[case, m, 0] = hh * drive_psi[case, m] * (f0 * qd + f1 * qdn)
-    mode_power_out[case, m, 1] = hh * two_zeta_om * mass * (qd * qd + qdn * qdn)
-    mode_power_out[case, m, 2] = hh * (f0 + f1)
-
-
-@wp.func
-def _cell_coefficients(
-    c: wp.int32,
-    lane: wp.int32,
-    cell_case: wp.array[wp.int32],
-    cell_psi: wp.array2d[wp.float64],
-    cell_dpsi: wp.array2d[wp.float64],
-    modal_q: wp.array2d[wp.float64],
-    modal_qd: wp.array2d[wp.float64],
-    modal_qdd: wp.array2d[wp.float64],
-    cell_coef_out: wp.array2d[wp.float64],
-):
-    """Cell ``c``'s heave and tilt and their first two rates from the modal state, by the block's lanes over
-    the modes: ``(w, w_d, w_dd, theta, theta_d, theta_dd)``."""
-    case = cell_case[c]
-    for j in range(2):
-        for r in range(3):
-            acc = wp.float64(0.0)
-            for m in range(lane, modal_q.shape[1], wp.block_dim()):
-                x = modal_q[case, m]
-                if r == 1:
-                    x = modal_qd[case, m]
-                elif r == 2:
-                    x = modal_qdd[case, m]
-                shape = cell_psi[c, m]
-                if j == 1:
-                    shape = cell_dpsi[c, m]
-                acc = acc + shape * x
-            tot = wp.tile_sum(wp.tile(acc))
-            wp.tile_store(cell_coef_out[c], tot, offset=3 * j + r)
-
-
-_ledger_vec = wp.types.vector(length=7, dtype=wp.float64)
-
-
-@wp.func
-def _interval_ledger(
-    case: wp.int32,
-    lane: wp.int32,
-    case_cell_start: wp.array[wp.int32],
-    case_cell_count: wp.array[wp.int32],
-    n_sub: wp.int32,
-    cell_int_in: wp.array2d[wp.float64],
-    mode_power_in: wp.array3d[wp.float64],
-    energy: wp.array2d[wp.float64],
-    step: wp.array[wp.int64],
-):
-    """Add one interval's ledger terms to case ``case`` (the block's lanes over its cells and modes, one block
-    reduction) and, for case 0, advance the step counter by ``n_sub``."""
-    nb = wp.block_dim()
-    pn = wp.float64(0.0)
-    pf = wp.float64(0.0)
-    pz = wp.float64(0.0)
-    pm = wp.float64(0.0)
-    iz = wp.float64(0.0)
-    c0 = case_cell_start[case]
-    for k in range(lane, case_cell_count[case], nb):
-        c = c0 + k
-        pn = pn + cell_int_in[c, 2]
-        pf = pf + cell_int_in[c, 3]
-        pz = pz + cell_int_in[c, 5]
-        pm = pm + cell_int_in[c, 6]
-        iz = iz + cell_int_in[c, 0]
-    dw = wp.float64(0.0)
-    dm = wp.float64(0.0)
-    for m in range(lane, mode_power_in.shape[1], nb):
-        dw = dw + mode_power_in[case, m, 0]
-        dm = dm + mode_power_in[case, m, 1]
-    tot = wp.tile_sum(wp.tile(_ledger_vec(dw, dm, pn, pf, pz, pm, iz), preserve_type=True))
-    if lane == 0:
-        r = tot[0]
-        for j in range(6):
-            energy[case, j] = energy[case, j] + r[j]
-        energy[case, 6] = energy[case, 6] + mode_power_in[case, 0, 2]
-        energy[case, 7] = energy[case, 7] + r[6]
-        if case == 0:
-            step[0] = step[0] + wp.int64(n_sub)
-
-
-@wp.kernel
-def close_interval(
-    # Model:
-    cell_case: wp.array[wp.int32],
-    cell_psi: wp.array2d[wp.float64],
-    cell_dpsi: wp.array2d[wp.float64],
-    case_cell_start: wp.array[wp.int32],
-    case_cell_count: wp.array[wp.int32],
-    n_cells: wp.int32,
-    n_sub: wp.int32,
-    # State in:
-    modal_q: wp.array2d[wp.float64],
-    modal_qd: wp.array2d[wp.float64],
-    modal_qdd: wp.array2d[wp.float64],
-    cell_int_in: wp.array2d[wp.float64],
-    mode_power_in: wp.array3d[wp.float64],
-    # State (in place):
-    energy: wp.array2d[wp.float64],
-    step: wp.array[wp.int64],
-    # Out:
-    cell_coef_out: wp.array2d[wp.float64],
-):
-    """The two updates after an interval's modal update in one launch (one tile block each; a graph node
-    costs ~5 µs on an H100): blocks ``0 .. n_cells - 1`` each cell's predictor of the next interval
-    (``cell_coef_out[c] = (w, w_d, w_dd, theta, theta_d, theta_dd)`` from the modal state), the next
-    ``n_cases`` blocks each case's ledger terms of the interval and the step counter. Launched over the
-    first ``n_cells`` blocks only, it is the predictor alone (``SolverSubcycle.initialize``)."""
-    b, lane = wp.tid()
-    if b < n_cells:
-        _cell_coefficients(b, lane, cell_case, cell_psi, cell_dpsi, modal_q, modal_qd, modal_qdd, cell_coef_out)
-    else:
-        _interval_ledger(b - n_cells, lane, case_cell_start, case_cell_count, n_sub, cell_int_in, mode_power_in,
-                         energy, step)

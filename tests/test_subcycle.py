@@ -331,3 +331,59 @@ def test_owner_layout_equals_the_item_layout(device):
     assert SolverSubcycle(model).layout == ("owner" if device == "cpu" else "items")
     with pytest.raises(ValueError, match="items or owner"):
         SolverSubcycle(model, layout="pairs")
+
+
+@pytest.mark.parametrize("lanes", [None, 8])
+def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
+    """The interval's close inside the particle launch (the block that finishes a case last updates its modes and
+    ledger) for a batch without particles: a case of empty cells and a case without cells. Each mode must follow
+    SciPy's exact response (``lsim``) to the drive taken linear between the interval ends, 9 modes (two of the
+    close's reductions), the ledger the per-stage RK4 bare beam's, and the step counter must advance by the steps
+    taken; with ``lanes`` 8 on the CPU the blocks are cooperative fibers of 32 threads, as on CUDA."""
+    import warp as wp
+    from scipy.signal import lsim
+
+    from warpdamp.builder import ContactParameters, ModelBuilder
+    from warpdamp.drive import interpolate_catmull_rom
+    from warpdamp.geometry import hexagon_cell
+    from warpdamp.modal import EulerBernoulliCantilever
+
+    modal = EulerBernoulliCantilever(1500.0, 0.45, 0.85, n_modes=9, zeta=0.02)
+    rate = 40960.0
+    t = np.arange(4096) / rate
+    empty = (np.zeros((0, 3)), np.zeros(0), np.zeros(0))
+    b = ModelBuilder(hexagon_cell(0.003, 0.0254), modal.n_modes)
+    for k, f in enumerate((90.0, 240.0)):  # two drives [Hz]
+        cells = np.array([[0.0, 0.80], [0.0, 0.82], [0.0, 0.84]]) if k == 0 else np.zeros((0, 2))
+        b.add_beam_case(modal, cells, [empty] * len(cells), ContactParameters(), 0.275,
+                        np.sin(2 * np.pi * f * t) + 0.5 * np.sin(2 * np.pi * 3.1 * f * t))
+    model = b.finalize(device, drive_rate=rate)
+    assert model.n_particles == 0 and model.n_cells == 3
+    ref, st = model.state(), model.state()
+    SolverRK4(model).step(ref, 2000)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = lanes is not None
+    try:
+        sub = SolverSubcycle(model, n_sub=10, lanes=lanes)
+        sub.step(st, 1000)
+        sub.step(st, 1000)  # graph replays on CUDA: the close's counters reset themselves
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    assert int(st.step.numpy()[0]) == int(ref.step.numpy()[0]) == 2000
+    assert not np.any(sub.close_count.numpy())
+    h = model.host
+    t_ends = np.arange(201) * 10 * model.dt
+    q = st.modal_q.numpy()
+    for case in range(2):
+        force = interpolate_catmull_rom(model.drive_samples.numpy()[case], rate, t_ends)
+        exact = np.empty(model.n_modes)
+        for m in range(model.n_modes):
+            om, ze = h["modal_omega"][case, m], h["modal_zeta"][case, m]
+            system = (np.array([[0.0, 1.0], [-om**2, -2 * ze * om]]),
+                      np.array([[0.0], [h["drive_psi"][case, m] / h["modal_mass"][case, m]]]), np.eye(2), np.zeros((2, 1)))
+            exact[m] = lsim(system, force, t_ends)[1][-1, 0]
+        np.testing.assert_allclose(q[case], exact, rtol=1e-9, atol=1e-9 * np.max(np.abs(exact)))
+        e, e_ref = st.energy.numpy()[case], ref.energy.numpy()[case]
+        assert e[0] == pytest.approx(e_ref[0], rel=1e-3)  # drive work
+        assert e[1] == pytest.approx(e_ref[1], rel=1e-3)  # modal damping
+        assert e[6] == pytest.approx(e_ref[6], rel=1e-3, abs=1e-9)  # drive impulse

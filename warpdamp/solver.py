@@ -253,6 +253,7 @@ class SolverSubcycle:
             MAX_BLOCK,
             MAX_CANDIDATES,
             MAX_CELL_PARTICLES,
+            MAX_MODES,
             subcycle_particles_kernel,
         )
 
@@ -269,6 +270,9 @@ class SolverSubcycle:
             raise ValueError(f"subcycled coupling holds at most {MAX_CELL_PARTICLES} particles per cell (and "
                              f"{MAX_CANDIDATES} cell mates and planes per particle); this model has {max_count} in "
                              "a cell and needs the per-stage coupling (run.coupling = \"stage\")")
+        if model.n_modes > MAX_MODES:
+            raise ValueError(f"subcycled coupling holds at most {MAX_MODES} modes; this model has {model.n_modes} "
+                             "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
         blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
@@ -303,7 +307,8 @@ class SolverSubcycle:
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
-        self.cell_coef = wp.zeros((max(model.n_cells, 1), 6), dtype=wp.float64, device=d)
+        # the interval's close: blocks done per case, then blocks done in the launch (each reset by its last)
+        self.close_count = wp.zeros(model.n_cases + 1, dtype=wp.int32, device=d)
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
         # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity (items
         # layout) or particle lists over their room (owner layout)
@@ -382,56 +387,42 @@ class SolverSubcycle:
         om, ze, ms = h["modal_omega"], h["modal_zeta"], h["modal_mass"]
         qdd = (h["drive_psi"] * f[:, None] + load) / ms - 2 * ze * om * qd - om**2 * q
         self.modal_qdd.assign(qdd)
-        if m.n_cells:
-            self._close(state, m.n_cells)  # the predictor blocks alone
         # load the particle kernel for its block size outside any graph capture: zero steps leave the
         # state as it is
         self._particles(state, 0)
         self._ready.add(id(state))
 
-    def _particles(self, state: State, n_sub: int, eval_only: bool = False, out=None):
+    def _particles(self, state: State, n_sub: int, eval_only: bool = False, out=None, close: bool = False,
+                   at_rest: bool = False):
+        """One launch of the particle kernel: ``n_sub`` steps against the cells' predicted motion (held at rest
+        with ``at_rest``), or the eval-only launch; with ``close`` the whole interval (its modal update and
+        ledger too, and the step counter), which runs without particles as well."""
         m = self.model
-        if m.n_particles:
-            wp.launch(self._kernel, dim=(m.n_cells, self.block_dim),
+        if m.n_particles or close:
+            wp.launch(self._kernel, dim=(m.n_cells + (m.n_cases if close else 0), self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
-                              wp.float64(self.skin), self.list_steps, int(eval_only), self.cell_coef],
-                      outputs=[state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
-                               state.stage_w, self.cell_int if out is None else out, self.flag, self.clock],
+                              wp.float64(self.skin), self.list_steps, int(eval_only), int(at_rest), int(close),
+                              int(m.n_cells), m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
+                              m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
+                              wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
+                              self.propagator],
+                      outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step,
+                               self.close_count, state.particle_q, state.particle_qd, state.particle_w,
+                               state.stage_q, state.stage_qd, state.stage_w, self.cell_int if out is None else out,
+                               self.flag, self.clock],
                       block_dim=self.block_dim, device=m.device)
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
         """``n_steps`` RK4 steps of the particles in cells held at rest (no beam update): the settle.
         The next :meth:`step` re-initializes the cell predictor from the modal state."""
-        self.cell_coef.zero_()
         self._ready.discard(id(state))
-        self._particles(state, n_steps)
+        self._particles(state, n_steps, at_rest=True)
 
     def _interval(self, state: State):
-        from .kernels.subcycle import modal_interval
-
-        m = self.model
-        self._particles(state, self.n_sub)
-        wp.launch_tiled(modal_interval, dim=[m.n_cases, m.n_modes],
-                        inputs=[m.case_kind, m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
-                                m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
-                                wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
-                                self.propagator, wp.float64(self.n_sub * m.dt), state.step, self._dt, self.cell_int],
-                        outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.mode_power],
-                        block_dim=32, device=m.device)
-        self._close(state, m.n_cells + m.n_cases)  # the next interval's cell predictor and this one's ledger
-
-    def _close(self, state: State, n_blocks: int):
-        """``close_interval`` over its first ``n_blocks`` blocks (cells, then cases)."""
-        from .kernels.subcycle import close_interval
-
-        m = self.model
-        wp.launch_tiled(close_interval, dim=[n_blocks],
-                        inputs=[m.cell_case, m.cell_psi, m.cell_dpsi, m.case_cell_start, m.case_cell_count,
-                                int(m.n_cells), self.n_sub, state.modal_q, state.modal_qd, self.modal_qdd,
-                                self.cell_int, state.mode_power],
-                        outputs=[state.energy, state.step, self.cell_coef], block_dim=32, device=m.device)
+        """One coupling interval: one launch of the particle kernel, which also closes it."""
+        self._particles(state, self.n_sub, close=True)
 
     def step(self, state: State, n_steps: int = 1):
         """Advance by ``n_steps`` particle steps (a multiple of ``n_sub``)."""
