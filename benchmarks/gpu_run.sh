@@ -69,8 +69,12 @@ for what in "${@:-all}"; do
   mini)
     # the least that answers the two open questions in one process (~3 min): owner against items for one case,
     # then the one-wave one-lane batch against the item layout's batch
+    # (then the interval's close on CUDA against its references, and the baselines of .device/base, one case each)
     T=${T1:-170} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
-      --variants 8:float64:1:owner,8:float64:1:items,1:float64:16:owner:10,4:float64:16:items ;;
+      --variants 8:float64:1:owner,8:float64:1:items,1:float64:16:owner:10,4:float64:16:items
+    timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k "close_of_cases or converges" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    baselines 0.02 ;;
   esac
   case $what in
   lean)
@@ -95,7 +99,7 @@ for what in "${@:-all}"; do
   cudatests)
     # the CUDA checks of the new law and the owner layout (subset of test_subcycle.py)
     timeout 240 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "owner_layout or miss_no_contact or converges or tilt" 2>&1 | tail -15 \
+      "$repo/tests/test_subcycle.py" -k "owner_layout or miss_no_contact or converges or tilt or close_of_cases" 2>&1 | tail -15 \
       | tee "$OUT/pytest_cuda.txt" ;;
   esac
   case $what in
