@@ -598,6 +598,48 @@ def _close_case(
         energy[case, 7] = energy[case, 7] + _shared_f64(n_modes + 4, zero, 0)
 
 
+@wp.func
+def _sample_case(
+    case: wp.int32,
+    local: wp.int32,
+    row: wp.int32,
+    case_cell_start: wp.array[wp.int32],
+    case_cell_count: wp.array[wp.int32],
+    cell_sample: wp.array2d[wp.float64],
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    energy: wp.array2d[wp.float64],
+    rec_q: wp.array3d[wp.float64],
+    rec_qd: wp.array3d[wp.float64],
+    rec_case: wp.array3d[wp.float64],
+):
+    """Row ``row`` of case ``case``'s record, by the block that finished the case's sample launch last: its modal
+    state and ledger, and the sums over its cells of ``cell_sample[c] = (F_z, M_x, kinetic, potential, elastic)``
+    (read by atomics, as :func:`_close_case` reads the integrals), in the columns of ``record_sample``."""
+    nb = wp.block_dim()
+    zero = wp.float64(0.0)
+    for m in range(local, modal_q.shape[1], nb):
+        rec_q[row, case, m] = modal_q[case, m]
+        rec_qd[row, case, m] = modal_qd[case, m]
+    for k in range(local, 8, nb):
+        rec_case[row, case, k] = energy[case, k]
+    c0 = case_cell_start[case]
+    part = _interval_vec()
+    for k in range(local, case_cell_count[case], nb):
+        c = c0 + k
+        part = part + _interval_vec(wp.atomic_add(cell_sample, c, 2, zero), wp.atomic_add(cell_sample, c, 3, zero),
+                                    wp.atomic_add(cell_sample, c, 4, zero), wp.atomic_add(cell_sample, c, 0, zero),
+                                    wp.atomic_add(cell_sample, c, 1, zero), zero, zero)
+    tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+    if local == 0:
+        r = tot[0]
+        rec_case[row, case, 8] = r[0]
+        rec_case[row, case, 9] = r[1]
+        rec_case[row, case, 10] = r[2]
+        rec_case[row, case, 11] = r[3]
+        rec_case[row, case, 12] = r[4]
+
+
 #: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode and 5 more)
 MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 5) // 3
 
@@ -659,6 +701,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             eval_only: wp.int32,
             at_rest: wp.int32,
             close: wp.int32,
+            sample_row: wp.int32,
             n_cells: wp.int32,
             case_cell_start: wp.array[wp.int32],
             case_cell_count: wp.array[wp.int32],
@@ -689,6 +732,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             cell_int_out: wp.array2d[wp.float64],
             flag_out: wp.array[wp.int32],
             clock_out: wp.array2d[wp.int64],
+            rec_q: wp.array3d[wp.float64],
+            rec_qd: wp.array3d[wp.float64],
+            rec_case: wp.array3d[wp.float64],
         ):
             """``n_sub`` RK4 steps of the particles of cell ``c`` (one block per cell, ``groups * lanes``
             threads: at a list rebuild particle ``p`` is served by group ``p % groups``, lane ``sub`` of a
@@ -712,7 +758,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             block per case after them (which moves no particle, so that a case without cells closes too), and
             the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
             updates the case's modes, modal accelerations and ledger (:func:`_close_case`); the last block of
-            the launch advances ``step_count`` by ``n_sub``.
+            the launch advances ``step_count`` by ``n_sub``. With ``eval_only`` and ``sample_row`` >= 0 the launch
+            is a recorder sample of the state (grid as for ``close``): each cell block also writes its particles'
+            kinetic and gravitational potential energy [J] into columns 2 and 3 of ``cell_int_out``, and the last
+            block of each case writes the case's row ``sample_row`` of ``rec_q``, ``rec_qd``, ``rec_case`` (the
+            layout of ``record_sample``'s).
             """
             c, local = wp.tid()
             ln = lanes
@@ -1129,6 +1179,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_q[i] = _sh_vec(bp + 18)
                     stage_qd[i] = _sh_vec(bp + 21)
                     stage_w[i] = _sh_vec(bp + 24)
+            sampling = eval_only != 0 and sample_row >= 0
+            if sampling:  # the particles' energies, in place of the evaluation's powers (which it does not write)
+                i_pn = zero
+                i_pf = zero
+                for p in range(g, count, groups):
+                    if sub == 0:
+                        bp = p * _STRIDE
+                        s_v = _sh_vec(bp + 21)
+                        s_w = _sh_vec(bp + 24)
+                        s_m = _sh(bp + 37)
+                        i_pn = (i_pn + half * s_m * wp.dot(s_v, s_v)
+                                + half * wp.dot(s_w, s_w) / particle_inv_inertia[start + p])
+                        i_pf = i_pf - s_m * wp.dot(gravity, _sh_vec(bp + 18))
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
             tot = wp.tile_sum(wp.tile(part, preserve_type=True))
@@ -1138,11 +1201,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     cell_int_out[c, 0] = r[0]
                     cell_int_out[c, 1] = r[1]
                     cell_int_out[c, 4] = r[4]
+                    if sampling:
+                        cell_int_out[c, 2] = r[2]
+                        cell_int_out[c, 3] = r[3]
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
-            if close != 0:
-                # the last of the case's blocks (its cells and its case block) to get here closes its interval
+            if close != 0 or sampling:
+                # the last of the case's blocks (its cells and its case block) to get here closes its interval or
+                # writes its sample
                 if local == 0:
                     _fence()
                     closer = wp.int32(0)
@@ -1153,11 +1220,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 block_sync()
                 if _shared_i32(0, 0, 0) != 0:
                     _fence()
-                    _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
-                                modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
-                                moment_feedback, propagator, step_count, cell_int_out, modal_q, modal_qd, modal_qdd,
-                                energy)
-                if local == 0:
+                    if sampling:
+                        _sample_case(case, local, sample_row, case_cell_start, case_cell_count, cell_int_out, modal_q,
+                                     modal_qd, energy, rec_q, rec_qd, rec_case)
+                    else:
+                        _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
+                                    modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
+                                    moment_feedback, propagator, step_count, cell_int_out, modal_q, modal_qd,
+                                    modal_qdd, energy)
+                if local == 0 and close != 0:
                     _fence()
                     n_cases = close_count.shape[0] - 1
                     if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:

@@ -252,15 +252,20 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
 
 @pytest.mark.parametrize("layout", ["items", "owner"])
 def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(device, layout):
-    """The subcycled solver's evaluation for the recorder with thread blocks (one launch of its particle
-    kernel over the contact items of the state; on the CPU the CUDA block algorithm on fibers) against the
-    per-stage brute-force evaluation of the same driven state: the cells' reaction force, moment and
-    contact elastic energy and the cell kinematics, equal to round-off; the state itself unchanged."""
+    """The subcycled solver's evaluation with thread blocks (one launch of its particle kernel over the contact
+    items of the state; on the CPU the CUDA block algorithm on fibers) against the per-stage brute-force
+    evaluation of the same driven state: the cells' reaction force, moment and contact elastic energy and the
+    cell kinematics, equal to round-off; and its recorder sample (the same launch, whose last block per case
+    writes the row), with thread blocks and with one lane, against the per-stage sample (``record_sample``); the
+    state itself unchanged."""
     import warp as wp
+
+    from warpdamp.solver import RecordBuffer
 
     model, st = _settled(device=device)
     saved = wp.config.enable_cpu_blocks
     wp.config.enable_cpu_blocks = True
+    rows = RecordBuffer(model, 3)
     try:
         solver = SolverSubcycle(model, n_sub=5, lanes=8, layout=layout)
         assert solver.block_dim > 1
@@ -268,19 +273,26 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
         before = {k: getattr(st, k).numpy().copy() for k in ("particle_q", "particle_qd", "particle_w", "modal_q")}
         solver.evaluate(st)
         fast = st.cell_load.numpy()[:, [0, 1, 4]].copy(), st.cell_kin.numpy().copy()
-        # the recorder's evaluation (the kernel's launch alone, no cell kinematics) gives the same loads
-        st.cell_load.zero_()
-        solver.evaluate_loads(st)
-        assert np.array_equal(st.cell_load.numpy()[:, [0, 1, 4]], fast[0])
+        rows.sample(solver, st, 1)
     finally:
         wp.config.enable_cpu_blocks = saved
+    one = SolverSubcycle(model, n_sub=5, layout=layout)
+    one.initialize(st)
+    rows.sample(one, st, 2)
     for k, v in before.items():
         assert np.array_equal(getattr(st, k).numpy(), v), k
-    SolverRK4(model).evaluate(st)
+    reference = SolverRK4(model)
+    rows.sample(reference, st, 0)
     ref = st.cell_load.numpy()[:, [0, 1, 4]], st.cell_kin.numpy()
     assert np.all(np.abs(ref[0][:, 0]) > 0) and np.all(ref[0][:, 2] > 0)  # the beds touch their cells
     assert np.max(np.abs(fast[0] - ref[0]) / np.max(np.abs(ref[0]), axis=0)) < 1e-9
     assert np.array_equal(fast[1], ref[1])
+    q, qd, case = rows.numpy(3)
+    assert np.all(np.abs(case[0, 0, 8:]) > 0)  # kinetic, potential, elastic energy, force, moment
+    for r in (1, 2):
+        assert np.array_equal(q[r], q[0]) and np.array_equal(qd[r], qd[0])
+        assert np.array_equal(case[r, :, :8], case[0, :, :8])  # the ledger
+        np.testing.assert_allclose(case[r, :, 8:], case[0, :, 8:], rtol=1e-9, atol=0)
 
 
 def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
@@ -338,8 +350,9 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     """The interval's close inside the particle launch (the block that finishes a case last updates its modes and
     ledger) for a batch without particles: a case of empty cells and a case without cells. Each mode must follow
     SciPy's exact response (``lsim``) to the drive taken linear between the interval ends, 9 modes (two of the
-    close's reductions), the ledger the per-stage RK4 bare beam's, and the step counter must advance by the steps
-    taken; with ``lanes`` 8 on the CPU the blocks are cooperative fibers of 32 threads, as on CUDA."""
+    close's reductions), the ledger the per-stage RK4 bare beam's, the step counter must advance by the steps
+    taken, and a recorder sample must hold every case's modal state and ledger; with ``lanes`` 8 on the CPU the
+    blocks are cooperative fibers of 32 threads, as on CUDA."""
     import warp as wp
     from scipy.signal import lsim
 
@@ -347,6 +360,7 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     from warpdamp.drive import interpolate_catmull_rom
     from warpdamp.geometry import hexagon_cell
     from warpdamp.modal import EulerBernoulliCantilever
+    from warpdamp.solver import RecordBuffer
 
     modal = EulerBernoulliCantilever(1500.0, 0.45, 0.85, n_modes=9, zeta=0.02)
     rate = 40960.0
@@ -367,6 +381,9 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
         sub = SolverSubcycle(model, n_sub=10, lanes=lanes)
         sub.step(st, 1000)
         sub.step(st, 1000)  # graph replays on CUDA: the close's counters reset themselves
+        rows = RecordBuffer(model, 2)
+        rows.case.fill_(1.0)
+        sub.sample(st, rows, 1)  # a recorder sample of every case, cells or none, by the kernel's sample launch
     finally:
         wp.config.enable_cpu_blocks = saved
     assert int(st.step.numpy()[0]) == int(ref.step.numpy()[0]) == 2000
@@ -387,3 +404,6 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
         assert e[0] == pytest.approx(e_ref[0], rel=1e-3)  # drive work
         assert e[1] == pytest.approx(e_ref[1], rel=1e-3)  # modal damping
         assert e[6] == pytest.approx(e_ref[6], rel=1e-3, abs=1e-9)  # drive impulse
+    got_q, got_qd, got_case = rows.numpy(2)
+    assert np.array_equal(got_q[1], q) and np.array_equal(got_qd[1], st.modal_qd.numpy())
+    assert np.array_equal(got_case[1, :, :8], st.energy.numpy()) and not np.any(got_case[1, :, 8:])

@@ -141,9 +141,17 @@ class SolverRK4:
                                state.particle_f, state.particle_t, state.particle_reaction)
         self._reduce(state)
 
-    def evaluate_loads(self, state: State):
-        """:meth:`evaluate` (the per-stage evaluation computes the loads through the cell kinematics)."""
+    def sample(self, state: State, buf: "RecordBuffer", row: int):
+        """Evaluate the loads of ``state`` and write its sample into row ``row`` of ``buf`` (one tile block per
+        case)."""
+        m = self.model
         self.evaluate(state)
+        wp.launch_tiled(record_sample, dim=[m.n_cases],
+                        inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
+                                m.particle_mass, m.particle_inv_inertia, self._g, int(row), state.particle_q,
+                                state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
+                                state.cell_load],
+                        outputs=[buf.q, buf.qd, buf.case], block_dim=buf.block_dim, device=m.device)
 
 
 class RecordBuffer:
@@ -159,16 +167,9 @@ class RecordBuffer:
         self.qd = wp.zeros((self.capacity, model.n_cases, model.n_modes), dtype=wp.float64, device=d)
         self.case = wp.zeros((self.capacity, model.n_cases, SAMPLE_COLUMNS), dtype=wp.float64, device=d)
 
-    def sample(self, solver: SolverRK4, state: State, row: int):
-        """Evaluate the loads of ``state`` and write its sample into row ``row`` (one tile block per case)."""
-        m = solver.model
-        solver.evaluate_loads(state)
-        wp.launch_tiled(record_sample, dim=[m.n_cases],
-                        inputs=[m.case_cell_start, m.case_cell_count, m.cell_particle_start, m.cell_particle_count,
-                                m.particle_mass, m.particle_inv_inertia, solver._g, int(row), state.particle_q,
-                                state.particle_qd, state.particle_w, state.modal_q, state.modal_qd, state.energy,
-                                state.cell_load],
-                        outputs=[self.q, self.qd, self.case], block_dim=self.block_dim, device=m.device)
+    def sample(self, solver, state: State, row: int):
+        """Write the sample of ``state`` into row ``row`` (the solver's ``sample``)."""
+        solver.sample(state, self, row)
 
     def numpy(self, n: int):
         """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, 12)."""
@@ -309,6 +310,10 @@ class SolverSubcycle:
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
         # the interval's close: blocks done per case, then blocks done in the launch (each reset by its last)
         self.close_count = wp.zeros(model.n_cases + 1, dtype=wp.int32, device=d)
+        # a recorder sample's cell terms (F_z, M_x, kinetic, potential, elastic), and the record arrays of a
+        # launch that samples nothing
+        self.cell_sample = wp.zeros((max(model.n_cells, 1), 5), dtype=wp.float64, device=d)
+        self._no_record = tuple(wp.zeros((1, 1, 1), dtype=wp.float64, device=d) for _ in range(3))
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
         # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity (items
         # layout) or particle lists over their room (owner layout)
@@ -346,27 +351,27 @@ class SolverSubcycle:
         """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`). With thread
         blocks (CUDA), once the cell predictor holds this state (after :meth:`initialize` or an interval),
         the particle kernel evaluates the contact items of the state in one launch and writes the cells'
-        reaction force, moment and contact elastic energy (``cell_load`` columns 0, 1, 4, which the recorder
-        and :meth:`initialize` read); otherwise the per-stage reference evaluation, which on the one-thread
+        reaction force, moment and contact elastic energy (``cell_load`` columns 0, 1, 4, which
+        :meth:`initialize` reads); otherwise the per-stage reference evaluation, which on the one-thread
         CPU block costs no more than the kernel's list rebuild (``benchmarks/profile_subcycle.py``)."""
-        self.evaluate_loads(state, kinematics=True)
-
-    def evaluate_loads(self, state: State, kinematics: bool = False):
-        """The cells' reaction force, moment and contact elastic energy of the current state (``cell_load``
-        columns 0, 1, 4), all a recorder sample reads: with thread blocks, once the cell predictor holds this
-        state, the kernel's eval-only launch alone, and the modal stage copy and the cell kinematics only with
-        ``kinematics`` (:meth:`evaluate`; a sample skips them: two graph nodes and a kernel fewer); otherwise
-        the per-stage evaluation, which computes all of them."""
-        in_kernel = self.block_dim > 1 and id(state) in self._ready and self.model.n_particles
-        if kinematics or not in_kernel:
-            wp.copy(state.stage_mq, state.modal_q)
-            wp.copy(state.stage_mqd, state.modal_qd)
-        if not in_kernel:
+        wp.copy(state.stage_mq, state.modal_q)
+        wp.copy(state.stage_mqd, state.modal_qd)
+        if not (self.block_dim > 1 and id(state) in self._ready and self.model.n_particles):
             self._reference.evaluate(state)
             return
-        if kinematics:
-            self._reference._kinematics(state, 0.0)
+        self._reference._kinematics(state, 0.0)
         self._particles(state, 1, eval_only=True, out=state.cell_load)
+
+    def sample(self, state: State, buf: RecordBuffer, row: int):
+        """Write the sample of ``state`` into row ``row`` of ``buf`` (the columns of ``record_sample``): once the
+        cell predictor holds this state, one eval-only launch of the particle kernel, whose last block of each
+        case writes the case's row (the sample costs one graph node); otherwise the per-stage sample."""
+        if id(state) not in self._ready:
+            wp.copy(state.stage_mq, state.modal_q)
+            wp.copy(state.stage_mqd, state.modal_qd)
+            self._reference.sample(state, buf, row)
+            return
+        self._particles(state, 1, eval_only=True, out=self.cell_sample, sample=(buf, int(row)))
 
     def initialize(self, state: State):
         """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
@@ -393,25 +398,28 @@ class SolverSubcycle:
         self._ready.add(id(state))
 
     def _particles(self, state: State, n_sub: int, eval_only: bool = False, out=None, close: bool = False,
-                   at_rest: bool = False):
+                   at_rest: bool = False, sample=None):
         """One launch of the particle kernel: ``n_sub`` steps against the cells' predicted motion (held at rest
         with ``at_rest``), or the eval-only launch; with ``close`` the whole interval (its modal update and
-        ledger too, and the step counter), which runs without particles as well."""
+        ledger too, and the step counter), with ``sample = (buf, row)`` (eval-only) a recorder sample; these two
+        run without particles as well."""
         m = self.model
-        if m.n_particles or close:
-            wp.launch(self._kernel, dim=(m.n_cells + (m.n_cases if close else 0), self.block_dim),
+        rec = (sample[0].q, sample[0].qd, sample[0].case) if sample is not None else self._no_record
+        if m.n_particles or close or sample is not None:
+            whole = close or sample is not None
+            wp.launch(self._kernel, dim=(m.n_cells + (m.n_cases if whole else 0), self.block_dim),
                       inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
                               wp.float64(self.skin), self.list_steps, int(eval_only), int(at_rest), int(close),
-                              int(m.n_cells), m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
+                              -1 if sample is None else sample[1], int(m.n_cells), m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
                               m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
                               wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
                               self.propagator],
                       outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step,
                                self.close_count, state.particle_q, state.particle_qd, state.particle_w,
                                state.stage_q, state.stage_qd, state.stage_w, self.cell_int if out is None else out,
-                               self.flag, self.clock],
+                               self.flag, self.clock, *rec],
                       block_dim=self.block_dim, device=m.device)
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
