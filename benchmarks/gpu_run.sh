@@ -73,7 +73,7 @@ for what in "${@:-all}"; do
     T=${T1:-170} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:owner,8:float64:1:items,1:float64:16:owner:10,4:float64:16:items
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "close_of_cases or converges" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+      "$repo/tests/test_subcycle.py" -k "close_of_cases or converges or recorder" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
     baselines 0.02 ;;
   esac
   case $what in
