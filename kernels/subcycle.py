@@ -494,6 +494,16 @@ def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
 
 
 @wp.func
+def _store_row(out: wp.array2d[wp.float64], c: wp.int32, r: _interval_vec):
+    """The first 5 components of ``r`` into ``out[c]``."""
+    out[c, 0] = r[0]
+    out[c, 1] = r[1]
+    out[c, 2] = r[2]
+    out[c, 3] = r[3]
+    out[c, 4] = r[4]
+
+
+@wp.func
 def _close_case(
     case: wp.int32,
     local: wp.int32,
@@ -732,6 +742,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             cell_int_out: wp.array2d[wp.float64],
             flag_out: wp.array[wp.int32],
             clock_out: wp.array2d[wp.int64],
+            cell_sample_out: wp.array2d[wp.float64],
             rec_q: wp.array3d[wp.float64],
             rec_qd: wp.array3d[wp.float64],
             rec_case: wp.array3d[wp.float64],
@@ -758,11 +769,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             block per case after them (which moves no particle, so that a case without cells closes too), and
             the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
             updates the case's modes, modal accelerations and ledger (:func:`_close_case`); the last block of
-            the launch advances ``step_count`` by ``n_sub``. With ``eval_only`` and ``sample_row`` >= 0 the launch
-            is a recorder sample of the state (grid as for ``close``): each cell block also writes its particles'
-            kinetic and gravitational potential energy [J] into columns 2 and 3 of ``cell_int_out``, and the last
-            block of each case writes the case's row ``sample_row`` of ``rec_q``, ``rec_qd``, ``rec_case`` (the
-            layout of ``record_sample``'s).
+            the launch advances ``step_count`` by ``n_sub``. With ``sample_row`` >= 0 the launch first takes a
+            recorder sample of the state it starts from (grid as for ``close``; with ``eval_only`` the sample alone):
+            the evaluation of that state, whose loads and particle energies each cell block writes into
+            ``cell_sample_out[c] = (F_z [N], M_x [N m], kinetic [J], gravitational potential [J], contact elastic
+            [J])``, then the launch's steps (whose first list rebuild is the sample's); the last block of each case
+            writes the case's row ``sample_row`` of ``rec_q``, ``rec_qd``, ``rec_case`` (the layout of
+            ``record_sample``'s) before the case's modal update.
             """
             c, local = wp.tid()
             ln = lanes
@@ -852,12 +865,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             n_items = wp.int32(0)
             n_pairs = wp.int32(0)
             wall_base = wp.int32(0)
-            for step in range(n_steps):
+            # a recorder sample of the state the launch starts from: its evaluation first (an eval-only launch
+            # is that evaluation alone)
+            pre = wp.int32(0)
+            if sample_row >= 0 and eval_only == 0 and c < n_cells:
+                pre = wp.int32(1)
+            for pass_i in range(n_steps + pre):
+                step = wp.max(pass_i - pre, 0)
+                ev = eval_only != 0 or pass_i < pre  # an evaluation of the state: no advance
                 # contact items from the state at the start of every list_steps-th step: for every
                 # particle its cell mates and planes within the skin, all pair items of the cell first
                 # (particle-major, candidates ascending), then all wall items, so that warps evaluating
-                # items mostly run one contact law
-                if step % list_steps == 0:
+                # items mostly run one contact law (the sample's evaluation built those of step 0)
+                if step % list_steps == 0 and (pre == 0 or pass_i != 1):
                     tau0 = wp.float64(step) * dt
                     w0 = cw + (cwd + half * cwdd * tau0) * tau0
                     # the tilt at the step start is that of its first stage (the same tau)
@@ -968,7 +988,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1
-                    if eval_only != 0:  # the loads of the state itself, unweighted
+                    if ev:  # the loads of the state itself, unweighted
                         bh = wp.float64(1.0)
                         last = True
                     # the stage reads one state buffer and its owners write the next stage into the other
@@ -1069,14 +1089,14 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         if last:
                                             i_u = i_u + u
                             f, tq = _group_sum_ft(f, tq, ln)
-                            if p < count and sub == 0 and eval_only == 0:
+                            if p < count and sub == 0 and not ev:
                                 _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
                             ck2 = ck2 + (t_now - t_last)
                             t_last = t_now
-                        if eval_only != 0:
+                        if ev:
                             break
                     else:
                         # every thread evaluates whole contact items: a pair's force on its first particle and
@@ -1126,7 +1146,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             t_now = _clock()
                             ck2 = ck2 + (t_now - t_last)
                             t_last = t_now
-                        if eval_only != 0:
+                        if ev:
                             break
                         # every particle's group sums its items in candidate order (mates below it, mates above
                         # it, planes; lane sub takes every lanes-th of them), then its first lane advances it into
@@ -1168,6 +1188,31 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             t_now = _clock()
                             ck3 = ck3 + (t_now - t_last)
                             t_last = t_now
+                if sample_row >= 0 and pass_i == 0:
+                    # the sample: the loads just evaluated and the particles' energies, then the interval's
+                    # integrals start from zero
+                    s_ke = zero
+                    s_pe = zero
+                    for p in range(g, count, groups):
+                        if sub == 0:
+                            bp = p * _STRIDE
+                            s_v = _sh_vec(bp + 21)
+                            s_w = _sh_vec(bp + 24)
+                            s_m = _sh(bp + 37)
+                            s_ke = (s_ke + half * s_m * wp.dot(s_v, s_v)
+                                    + half * wp.dot(s_w, s_w) / particle_inv_inertia[start + p])
+                            s_pe = s_pe - s_m * wp.dot(gravity, _sh_vec(bp + 18))
+                    smp = wp.tile_sum(wp.tile(_interval_vec(i_fz, i_mx, s_ke, s_pe, i_u, zero, zero),
+                                              preserve_type=True))
+                    if local == 0 and c < n_cells:
+                        _store_row(cell_sample_out, c, smp[0])
+                    i_fz = zero
+                    i_mx = zero
+                    i_pn = zero
+                    i_pf = zero
+                    i_u = zero
+                    i_pz = zero
+                    i_pm = zero
             # write the cell back
             for p in range(g, count, groups):
                 if sub == 0 and eval_only == 0:
@@ -1179,31 +1224,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_q[i] = _sh_vec(bp + 18)
                     stage_qd[i] = _sh_vec(bp + 21)
                     stage_w[i] = _sh_vec(bp + 24)
-            sampling = eval_only != 0 and sample_row >= 0
-            if sampling:  # the particles' energies, in place of the evaluation's powers (which it does not write)
-                i_pn = zero
-                i_pf = zero
-                for p in range(g, count, groups):
-                    if sub == 0:
-                        bp = p * _STRIDE
-                        s_v = _sh_vec(bp + 21)
-                        s_w = _sh_vec(bp + 24)
-                        s_m = _sh(bp + 37)
-                        i_pn = (i_pn + half * s_m * wp.dot(s_v, s_v)
-                                + half * wp.dot(s_w, s_w) / particle_inv_inertia[start + p])
-                        i_pf = i_pf - s_m * wp.dot(gravity, _sh_vec(bp + 18))
+            sampling = sample_row >= 0
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
             tot = wp.tile_sum(wp.tile(part, preserve_type=True))
             if local == 0 and c < n_cells:
                 r = tot[0]
                 if eval_only != 0:  # the cell's reaction force, moment and contact elastic energy
-                    cell_int_out[c, 0] = r[0]
-                    cell_int_out[c, 1] = r[1]
-                    cell_int_out[c, 4] = r[4]
-                    if sampling:
-                        cell_int_out[c, 2] = r[2]
-                        cell_int_out[c, 3] = r[3]
+                    if not sampling:
+                        cell_int_out[c, 0] = r[0]
+                        cell_int_out[c, 1] = r[1]
+                        cell_int_out[c, 4] = r[4]
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
@@ -1220,10 +1251,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 block_sync()
                 if _shared_i32(0, 0, 0) != 0:
                     _fence()
-                    if sampling:
-                        _sample_case(case, local, sample_row, case_cell_start, case_cell_count, cell_int_out, modal_q,
-                                     modal_qd, energy, rec_q, rec_qd, rec_case)
-                    else:
+                    if sampling:  # the row of the state the launch started from, before the modal update
+                        _sample_case(case, local, sample_row, case_cell_start, case_cell_count, cell_sample_out,
+                                     modal_q, modal_qd, energy, rec_q, rec_qd, rec_case)
+                        block_sync()
+                    if close != 0:
                         _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
                                     modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
                                     moment_feedback, propagator, step_count, cell_int_out, modal_q, modal_qd,

@@ -407,3 +407,43 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     got_q, got_qd, got_case = rows.numpy(2)
     assert np.array_equal(got_q[1], q) and np.array_equal(got_qd[1], st.modal_qd.numpy())
     assert np.array_equal(got_case[1, :, :8], st.energy.numpy()) and not np.any(got_case[1, :, 8:])
+
+
+@pytest.mark.parametrize("lanes", [None, 8])
+def test_recorder_samples_riding_on_the_next_interval_equal_sample_launches(device, lanes):
+    """A record block of the subcycled solver takes each row's sample in the launch of the next interval (the
+    evaluation of the state that launch starts from, then its steps); against steps and a sample launch after
+    each row, from the same driven state: the same rows and the same final state, bitwise (the same evaluation
+    in the same order, and the first list rebuild of an interval is the sample's); with ``lanes`` 8 on the CPU
+    the CUDA block algorithm on fibers."""
+    import warp as wp
+
+    from warpdamp.solver import RecordBuffer, record_block
+
+    model, st = _settled(device=device)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = lanes is not None
+    try:
+        solver = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        solver.step(st, 300)
+        a, b = _copy(model, st), _copy(model, st)
+        for x in (a, b):
+            x.energy.assign(st.energy)
+            x.modal_qd.assign(st.modal_qd)
+        rows_a, rows_b = RecordBuffer(model, 6), RecordBuffer(model, 6)
+        solver.initialize(a)
+        record_block(solver, a, rows_a, 6, 20)
+        solver.initialize(b)
+        for r in range(6):
+            solver.step(b, 20)
+            solver.sample(b, rows_b, r)
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    got, ref = rows_a.numpy(6), rows_b.numpy(6)
+    assert np.all(np.abs(ref[2][:, 0, 8:11]) > 0)  # kinetic, potential and elastic energy in every row
+    assert len({float(x) for x in ref[2][:, 0, 10]}) == 6  # the rows differ: the bed moves
+    assert np.count_nonzero(ref[2][:, 0, 11]) >= 4  # the beds press on their floors (and lift off at times)
+    for x, y in zip(got, ref):
+        assert np.array_equal(x, y)
+    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy", "step"):
+        assert np.array_equal(getattr(a, name).numpy(), getattr(b, name).numpy()), name

@@ -371,7 +371,7 @@ class SolverSubcycle:
             wp.copy(state.stage_mqd, state.modal_qd)
             self._reference.sample(state, buf, row)
             return
-        self._particles(state, 1, eval_only=True, out=self.cell_sample, sample=(buf, int(row)))
+        self._particles(state, 1, eval_only=True, sample=(buf, int(row)))
 
     def initialize(self, state: State):
         """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
@@ -419,7 +419,7 @@ class SolverSubcycle:
                       outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step,
                                self.close_count, state.particle_q, state.particle_qd, state.particle_w,
                                state.stage_q, state.stage_qd, state.stage_w, self.cell_int if out is None else out,
-                               self.flag, self.clock, *rec],
+                               self.flag, self.clock, self.cell_sample, *rec],
                       block_dim=self.block_dim, device=m.device)
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
@@ -428,9 +428,10 @@ class SolverSubcycle:
         self._ready.discard(id(state))
         self._particles(state, n_steps, at_rest=True)
 
-    def _interval(self, state: State):
-        """One coupling interval: one launch of the particle kernel, which also closes it."""
-        self._particles(state, self.n_sub, close=True)
+    def _interval(self, state: State, sample=None):
+        """One coupling interval: one launch of the particle kernel, which also closes it, and with ``sample =
+        (buf, row)`` first writes the recorder sample of the state it starts from into that row."""
+        self._particles(state, self.n_sub, close=True, sample=sample)
 
     def step(self, state: State, n_steps: int = 1):
         """Advance by ``n_steps`` particle steps (a multiple of ``n_sub``)."""
@@ -456,9 +457,13 @@ class SolverSubcycle:
 def record_block(solver, state: State, buf: RecordBuffer, n_rows: int, every: int):
     """Advance ``state`` by ``n_rows * every`` steps, sampling it into rows ``0 .. n_rows - 1`` of ``buf``
     after every ``every`` steps. On CUDA with graphs the whole block (steps and samples) is one captured
-    CUDA graph, replayed without host work; elsewhere the launches run eagerly. The kernels must have
-    been loaded (one eager step and sample) before the first capture."""
+    CUDA graph, replayed without host work; elsewhere the launches run eagerly. With the subcycled solver a
+    row's sample is taken by the launch of the next interval (from the state it starts from: the same
+    evaluation as a sample launch's), the last row's by a sample launch. The kernels must have been loaded
+    (one eager step and sample) before the first capture."""
     n_rows, every = int(n_rows), int(every)
+    if n_rows < 1:
+        return
     sub = isinstance(solver, SolverSubcycle)
     if sub:
         if every % solver.n_sub:
@@ -466,26 +471,26 @@ def record_block(solver, state: State, buf: RecordBuffer, n_rows: int, every: in
         if id(state) not in solver._ready:
             solver.initialize(state)
 
-    def advance():
-        if sub:
-            for _ in range(every // solver.n_sub):
-                solver._interval(state)
-        else:
-            launches = solver._recorded_step(state)
+    def launch_all():
+        if sub:  # each row's sample rides on the next interval's launch; the last row's is a launch of its own
+            for r in range(n_rows):
+                for k in range(every // solver.n_sub):
+                    solver._interval(state, sample=(buf, r - 1) if r and not k else None)
+            solver.sample(state, buf, n_rows - 1)
+            return
+        launches = solver._recorded_step(state)
+        for r in range(n_rows):
             for _ in range(every):
                 for cmd in launches:
                     cmd.launch()
+            buf.sample(solver, state, r)
 
     if not solver.use_graph:
-        for r in range(n_rows):
-            advance()
-            buf.sample(solver, state, r)
+        launch_all()
         return
     key = ("record", id(state), id(buf), n_rows, every)
     if key not in solver._graphs:
         with wp.ScopedCapture(device=solver.model.device) as capture:
-            for r in range(n_rows):
-                advance()
-                buf.sample(solver, state, r)
+            launch_all()
         solver._graphs[key] = capture.graph
     wp.capture_launch(solver._graphs[key])
