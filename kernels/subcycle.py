@@ -494,16 +494,6 @@ def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
 
 
 @wp.func
-def _store_row(out: wp.array2d[wp.float64], c: wp.int32, r: _interval_vec):
-    """The first 5 components of ``r`` into ``out[c]``."""
-    out[c, 0] = r[0]
-    out[c, 1] = r[1]
-    out[c, 2] = r[2]
-    out[c, 3] = r[3]
-    out[c, 4] = r[4]
-
-
-@wp.func
 def _close_case(
     case: wp.int32,
     local: wp.int32,
@@ -1189,23 +1179,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             ck3 = ck3 + (t_now - t_last)
                             t_last = t_now
                 if sample_row >= 0 and pass_i == 0:
-                    # the sample: the loads just evaluated and the particles' energies, then the interval's
+                    # the sample's loads, just evaluated (its particle energies at the end); then the interval's
                     # integrals start from zero
-                    s_ke = zero
-                    s_pe = zero
-                    for p in range(g, count, groups):
-                        if sub == 0:
-                            bp = p * _STRIDE
-                            s_v = _sh_vec(bp + 21)
-                            s_w = _sh_vec(bp + 24)
-                            s_m = _sh(bp + 37)
-                            s_ke = (s_ke + half * s_m * wp.dot(s_v, s_v)
-                                    + half * wp.dot(s_w, s_w) / particle_inv_inertia[start + p])
-                            s_pe = s_pe - s_m * wp.dot(gravity, _sh_vec(bp + 18))
-                    smp = wp.tile_sum(wp.tile(_interval_vec(i_fz, i_mx, s_ke, s_pe, i_u, zero, zero),
+                    smp = wp.tile_sum(wp.tile(_interval_vec(i_fz, i_mx, zero, zero, i_u, zero, zero),
                                               preserve_type=True))
                     if local == 0 and c < n_cells:
-                        _store_row(cell_sample_out, c, smp[0])
+                        r = smp[0]
+                        cell_sample_out[c, 0] = r[0]
+                        cell_sample_out[c, 1] = r[1]
+                        cell_sample_out[c, 4] = r[4]
                     i_fz = zero
                     i_mx = zero
                     i_pn = zero
@@ -1213,6 +1195,27 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     i_u = zero
                     i_pz = zero
                     i_pm = zero
+            sampling = sample_row >= 0
+            if sampling:
+                # the sample's particle energies, of the state the launch started from (still in the state
+                # arrays: the write-back follows)
+                s_ke = zero
+                s_pe = zero
+                for p in range(g, count, groups):
+                    if sub == 0:
+                        i = start + p
+                        s_v = particle_qd[i]
+                        s_w = particle_w[i]
+                        s_m = particle_mass[i]
+                        s_ke = (s_ke + half * s_m * wp.dot(s_v, s_v)
+                                + half * wp.dot(s_w, s_w) / particle_inv_inertia[i])
+                        s_pe = s_pe - s_m * wp.dot(gravity, particle_q[i])
+                ens = wp.tile_sum(wp.tile(_interval_vec(zero, zero, s_ke, s_pe, zero, zero, zero),
+                                          preserve_type=True))
+                if local == 0 and c < n_cells:
+                    r = ens[0]
+                    cell_sample_out[c, 2] = r[2]
+                    cell_sample_out[c, 3] = r[3]
             # write the cell back
             for p in range(g, count, groups):
                 if sub == 0 and eval_only == 0:
@@ -1224,7 +1227,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_q[i] = _sh_vec(bp + 18)
                     stage_qd[i] = _sh_vec(bp + 21)
                     stage_w[i] = _sh_vec(bp + 24)
-            sampling = sample_row >= 0
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
             tot = wp.tile_sum(wp.tile(part, preserve_type=True))
