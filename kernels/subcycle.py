@@ -430,33 +430,26 @@ def stage_c(s: wp.int32):
 def _cell_predictor(
     c: wp.int32,
     case: wp.int32,
+    local: wp.int32,
     cell_psi: wp.array2d[wp.float64],
     cell_dpsi: wp.array2d[wp.float64],
     modal_q: wp.array2d[wp.float64],
     modal_qd: wp.array2d[wp.float64],
     modal_qdd: wp.array2d[wp.float64],
 ):
-    """Cell ``c``'s heave and tilt and their first two rates from the modal state of its case, summed over the
-    modes in order: ``(w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2]."""
-    w = wp.float64(0.0)
-    wd = wp.float64(0.0)
-    wdd = wp.float64(0.0)
-    th = wp.float64(0.0)
-    thd = wp.float64(0.0)
-    thdd = wp.float64(0.0)
-    for m in range(modal_q.shape[1]):
+    """Cell ``c``'s heave and tilt and their first two rates from the modal state of its case, by the block's
+    threads over the modes and one block reduction (the 13 modes of the paper's beam in one round of loads):
+    ``(w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2], in every thread."""
+    part = _interval_vec()  # the kernel's reduction vector (a 6-vector would take its own tile scratch)
+    for m in range(local, modal_q.shape[1], wp.block_dim()):
         q = modal_q[case, m]
         qd = modal_qd[case, m]
         qdd = modal_qdd[case, m]
         sp = cell_psi[c, m]
         sl = cell_dpsi[c, m]
-        w = w + sp * q
-        wd = wd + sp * qd
-        wdd = wdd + sp * qdd
-        th = th + sl * q
-        thd = thd + sl * qd
-        thdd = thdd + sl * qdd
-    return w, wd, wdd, th, thd, thdd
+        part = part + _interval_vec(sp * q, sp * qd, sp * qdd, sl * q, sl * qd, sl * qdd, wp.float64(0.0))
+    r = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
+    return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
 #: modes a block reduction of the interval's close sums (the length of ``_interval_vec``, whose tile scratch the
@@ -804,8 +797,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             cthd = zero
             cthdd = zero
             if at_rest == 0 and c < n_cells:
-                cw, cwd, cwdd, cth, cthd, cthdd = _cell_predictor(c, case, cell_psi, cell_dpsi, modal_q, modal_qd,
-                                                                  modal_qdd)
+                cw, cwd, cwdd, cth, cthd, cthdd = _cell_predictor(c, case, local, cell_psi, cell_dpsi, modal_q,
+                                                                  modal_qd, modal_qdd)
             zv = wp.vec3d(zero, zero, zero)
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
