@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -75,6 +75,20 @@ for what in "${@:-all}"; do
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" -k "close_of_cases or converges or recorder" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
     baselines 0.02 ;;
+  esac
+  case $what in
+  tiny)
+    # mini for a short lease (~2.5 min): this commit's two layouts for one case, the interval's close on CUDA,
+    # then the ad73888 baseline (before the one-launch interval and sample) alone
+    T=${T1:-120} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,8:float64:1:items
+    timeout 90 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    if [ -d /tmp/wdb_b_ad73888 ]; then
+      echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
+        --subcycle-steps 10 --variants 8:float64:1
+    fi ;;
   esac
   case $what in
   lean)
