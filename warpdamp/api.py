@@ -482,7 +482,8 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
     writer.f["record"].attrs["sample_rate"] = run_c["record_rate"]
     every = int(round(1.0 / (run_c["record_rate"] * model.dt)))
     n_samples = int(round(run_c["duration"] / model.dt)) // every
-    # samples per block (one CUDA graph): ~15 nodes per sample subcycled, ~25 per step per-stage
+    # samples per block (one CUDA graph): subcycled, one node per interval (a sample rides on one), ~25 per
+    # step per-stage
     chunk = max(1, min(1024 if hasattr(solver, "n_sub") else 64, n_samples))
     buf = RecordBuffer(model, chunk)
     snaps = sorted(float(t) for t in c["output"]["snapshots"])
