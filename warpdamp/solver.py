@@ -217,7 +217,9 @@ class SolverSubcycle:
     """Subcycled coupling (an option; :class:`SolverRK4` is the reference): the beam is advanced exactly
     once every ``n_sub`` particle steps under the interval-mean cell loads, and the particles take
     ``n_sub`` RK4 steps inside one launch against the cells' Taylor-predicted motion
-    (:mod:`warpdamp.kernels.subcycle`). Beam cases only.
+    (:mod:`warpdamp.kernels.subcycle`); the same launch updates the modes and the ledger, so an interval is
+    one launch (and a recorder sample :meth:`sample` one more, or none in :func:`record_block`). Beam cases
+    only.
 
     Args:
         model: the model (all cases of kind beam)
