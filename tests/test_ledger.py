@@ -7,21 +7,25 @@ import pytest
 import warpdamp
 
 
-def _cfg(device, moment_feedback):
+def _cfg(device, moment_feedback, coupling="stage"):
     return {
         "beam": {},
         "cells": {"layout": "list", "positions": [0.80, 0.82, 0.84]},
         "particles": {"per_cell": 6},
         "contact": {"moment_feedback": moment_feedback},
         "drive": {"type": "random", "rms": 10.0},
-        "run": {"duration": 0.015, "settle_time": 0.004, "device": device, "record_rate": 20000.0},
+        "run": {"duration": 0.015, "settle_time": 0.004, "device": device, "record_rate": 20000.0,
+                "coupling": coupling},
     }
 
 
+@pytest.mark.parametrize("coupling", ["stage", "subcycle"])
 @pytest.mark.parametrize("moment_feedback", [True, False])
-def test_energy_ledger_closes(device, tmp_path, moment_feedback):
+def test_energy_ledger_closes(device, tmp_path, moment_feedback, coupling):
+    """Through ``warpdamp.run``: the per-stage coupling, and the subcycled one (its ledger and modal update made
+    by each case's last cell block, its recorder samples riding on the interval launches)."""
     out = tmp_path / "ledger.h5"
-    warpdamp.run(warpdamp.load_config(_cfg(device, moment_feedback)), str(out), progress=False)
+    warpdamp.run(warpdamp.load_config(_cfg(device, moment_feedback, coupling)), str(out), progress=False)
     with h5py.File(out) as f:
         e = {k: f["energy"][k][0] for k in f["energy"]}
         assert f.attrs["status"] == "complete"
