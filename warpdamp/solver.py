@@ -228,10 +228,11 @@ class SolverSubcycle:
             list rebuild and set the block size, ``lanes`` threads per particle (default: 8 for up to 160
             cells, else 4); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
-        skin: contact-list skin [m] (default: a tenth of the smallest particle radius); a particle faster
-            than ``skin / (4 list_steps dt)`` makes :meth:`check` raise
-        list_steps: steps between contact-list rebuilds (default: ``min(n_sub, 5)``; lists are also rebuilt
-            at every interval start), 6.25 m/s at the default skin for the paper's balls
+        skin: contact-list skin [m] (default: a tenth of the smallest particle radius, a fifth in the item
+            layout); a particle faster than ``skin / (4 list_steps dt)`` makes :meth:`check` raise
+        list_steps: steps between contact-list rebuilds (default: ``min(n_sub, 5)``, ``min(n_sub, 10)`` in the
+            item layout; lists are also rebuilt at every interval start): either way 6.25 m/s for the paper's
+            balls at 10 steps per interval
         min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
             means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
             many as 128 registers per thread allow.
@@ -302,8 +303,12 @@ class SolverSubcycle:
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
         r_min = float(np.min(radius)) if radius is not None and len(radius) else 1.0e-3
-        self.skin = float(skin) if skin is not None else 0.1 * r_min
-        self.list_steps = int(list_steps) if list_steps is not None else min(self.n_sub, 5)
+        # the item layout rebuilds its lists in three passes and evaluates one item per thread whatever the skin:
+        # half as many rebuilds at twice the skin (the same speed limit); the owner layout's lanes walk their
+        # lists, which a larger skin lengthens
+        items = layout == "items"
+        self.skin = float(skin) if skin is not None else (0.2 if items else 0.1) * r_min
+        self.list_steps = int(list_steps) if list_steps is not None else min(self.n_sub, 10 if items else 5)
         if self.list_steps < 1:
             raise ValueError("list_steps must be >= 1")
         self.use_graph = bool(use_graph) and cuda
