@@ -396,8 +396,9 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
         exact = np.empty(model.n_modes)
         for m in range(model.n_modes):
             om, ze = h["modal_omega"][case, m], h["modal_zeta"][case, m]
-            system = (np.array([[0.0, 1.0], [-om**2, -2 * ze * om]]),
-                      np.array([[0.0], [h["drive_psi"][case, m] / h["modal_mass"][case, m]]]), np.eye(2), np.zeros((2, 1)))
+            b_in = h["drive_psi"][case, m] / h["modal_mass"][case, m]
+            system = (np.array([[0.0, 1.0], [-om**2, -2 * ze * om]]), np.array([[0.0], [b_in]]), np.eye(2),
+                      np.zeros((2, 1)))
             exact[m] = lsim(system, force, t_ends)[1][-1, 0]
         np.testing.assert_allclose(q[case], exact, rtol=1e-9, atol=1e-9 * np.max(np.abs(exact)))
         e, e_ref = st.energy.numpy()[case], ref.energy.numpy()[case]

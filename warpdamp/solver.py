@@ -381,7 +381,8 @@ class SolverSubcycle:
         self._particles(state, 1, eval_only=True, sample=(buf, int(row)))
 
     def initialize(self, state: State):
-        """Modal accelerations and the cell predictor at the current state (call after the host set it)."""
+        """Modal accelerations at the current state, from which the particle kernel's cells predict their motion
+        (call after the host set the state)."""
         m = self.model
         h = m.host
         self.evaluate(state)
@@ -419,7 +420,8 @@ class SolverSubcycle:
                               m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
                               m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
                               wp.float64(self.skin), self.list_steps, int(eval_only), int(at_rest), int(close),
-                              -1 if sample is None else sample[1], int(m.n_cells), m.case_cell_start, m.case_cell_count, m.cell_psi, m.cell_dpsi,
+                              -1 if sample is None else sample[1], int(m.n_cells), m.case_cell_start,
+                              m.case_cell_count, m.cell_psi, m.cell_dpsi,
                               m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
                               wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
                               self.propagator],
