@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -201,6 +201,26 @@ for what in "${@:-all}"; do
     for n in 10 20 40; do
       T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps $n --variants 8:float64:1
     done ;;
+  esac
+  case $what in
+  ncu|ncu2)
+    # Nsight Compute on one particle-kernel launch of a driven bed in each layout (where installed): issue
+    # slots, warp stalls, instruction mix (ncu2: this, smaller, after tiny, ~2 min)
+    NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+    if [ "$what" = ncu2 ] && [ -n "$NCU" ]; then
+      for lay in items owner; do
+        timeout 150 "$NCU" --kernel-name regex:subcycle_particles --launch-skip 5600 --launch-count 1 \
+          --section SpeedOfLight --section SchedulerStats --section WarpStateStats --section InstructionStats \
+          --section LaunchStats --section Occupancy --section ComputeWorkloadAnalysis --section MemoryWorkloadAnalysis \
+          -f -o "$OUT/ncu_$lay" python3 "$B" --device cuda:0 --balls 28 --settle 0.05 --pre-drive 0.01 \
+          --sim-time 0.002 --subcycle-steps 10 --variants 8:float64:1:$lay > "$OUT/ncu_run_$lay.txt" 2>&1
+        "$NCU" --import "$OUT/ncu_$lay.ncu-rep" --page details > "$OUT/ncu_details_$lay.txt" 2>&1
+        grep -i -e "issue\|stall\|warp cycles\|eligible\|executed ipc\|duration\|registers\|achieved\|instructions" \
+          "$OUT/ncu_details_$lay.txt" | head -40
+      done
+    elif [ "$what" = ncu2 ]; then
+      echo "no ncu here"
+    fi
   esac
   case $what in
   ncu)
