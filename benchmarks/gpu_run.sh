@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -84,6 +84,22 @@ for what in "${@:-all}"; do
       --variants 8:float64:1:owner,8:float64:1:items
     timeout 90 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    if [ -d /tmp/wdb_b_ad73888 ]; then
+      echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
+        --subcycle-steps 10 --variants 8:float64:1
+    fi ;;
+  esac
+  case $what in
+  first)
+    # the first call after the untimed kernel changes (~4.5 min): the layouts and lane counts for one case in one
+    # process, three 16-case packings, the interval's close and the riding sample on CUDA, the ad73888 baseline
+    T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,8:float64:1:items,4:float64:1:items,4:float64:1:owner,16:float64:1:items
+    timeout 90 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 1:float64:16:owner:10,4:float64:16:items,2:float64:16:owner:5
     if [ -d /tmp/wdb_b_ad73888 ]; then
       echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
       PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
