@@ -225,7 +225,7 @@ for what in "${@:-all}"; do
     NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
     if [ "$what" = ncu2 ] && [ -n "$NCU" ]; then
       for lay in items owner; do
-        timeout 150 "$NCU" --kernel-name regex:subcycle_particles --launch-skip 5600 --launch-count 1 \
+        timeout 110 "$NCU" --kernel-name regex:subcycle_particles --launch-skip 5600 --launch-count 1 \
           --section SpeedOfLight --section SchedulerStats --section WarpStateStats --section InstructionStats \
           --section LaunchStats --section Occupancy --section ComputeWorkloadAnalysis --section MemoryWorkloadAnalysis \
           -f -o "$OUT/ncu_$lay" python3 "$B" --device cuda:0 --balls 28 --settle 0.05 --pre-drive 0.01 \
