@@ -40,8 +40,77 @@ def test_energy_ledger_closes(device, tmp_path, moment_feedback, coupling):
     # many impacts: the particles dissipated a visible share
     assert e["normal_damping"][-1] + e["friction"][-1] > 2e-4 * scale
     assert np.max(np.abs(balance)) < 0.01 * scale
+    # the run's own check of the ledger: the same closure, stored with the record, under its limit, no warning
+    with h5py.File(out) as f:
+        closure = f["energy"].attrs["closure"]
+        assert not any(k.startswith("warning_energy") for k in f.attrs)
+    assert closure[0] == pytest.approx(np.max(np.abs(balance)) / scale, rel=1e-9, abs=1e-15)
+    assert closure[0] < warpdamp.api.ENERGY_CLOSURE_LIMIT
     # the particle side alone: work done on them by the cells = their energy change + their dissipation
     particle = (e["particle_kinetic"] + e["particle_potential"] + e["contact_elastic"])
     w_in = -(e["cell_heave_work"] + e["cell_moment_work"])
     p_bal = w_in - (particle - particle[0]) - e["normal_damping"] - e["friction"]
     assert np.max(np.abs(p_bal)) < 0.01 * max(np.max(np.abs(w_in)), 1e-12)
+
+
+def _closed_ledger(n=200, seed=0):
+    """A synthetic ledger of one beam case that closes exactly: drive work = stored energy change + dissipation."""
+    rng = np.random.default_rng(seed)
+    grow = lambda scale: np.cumsum(np.abs(rng.normal(size=n))) * scale  # noqa: E731
+    e = {"beam_kinetic": np.abs(rng.normal(size=n)) * 1e-3, "beam_strain": np.abs(rng.normal(size=n)) * 1e-3,
+         "particle_kinetic": np.abs(rng.normal(size=n)) * 1e-5, "particle_potential": rng.normal(size=n) * 1e-6,
+         "contact_elastic": np.abs(rng.normal(size=n)) * 1e-7, "modal_damping": grow(1e-4),
+         "normal_damping": grow(1e-5), "friction": grow(2e-6), "cell_heave_work": -grow(1e-5),
+         "cell_moment_work": -grow(1e-7)}
+    stored = sum(e[k] for k in ("beam_kinetic", "beam_strain", "particle_kinetic", "particle_potential",
+                                "contact_elastic"))
+    e["drive_work"] = stored - stored[0] + e["modal_damping"] + e["normal_damping"] + e["friction"]
+    return {k: v[None, :] for k, v in e.items()}
+
+
+def test_energy_closure_flags_a_ledger_that_does_not_close():
+    """``energy_closure`` on synthetic ledgers: one that closes gives round-off; a drive work 3 % of its largest
+    value off at the end gives 0.03 (over the limit); without moment feedback the moments' work is added back;
+    a rig case balances the cells' work on the particles (a tenth of its friction loss missing shows); a case without work put in gives NaN; a record without
+    particle columns (the bare beam) balances the beam alone."""
+    from warpdamp.api import ENERGY_CLOSURE_LIMIT, energy_closure
+
+    e = _closed_ledger()
+    assert energy_closure(e, [0], True)[0] < 1e-14
+    bad = dict(e, drive_work=e["drive_work"].copy())
+    bad["drive_work"][0, -1] += 0.03 * np.max(np.abs(e["drive_work"]))
+    c = energy_closure(bad, [0], True)[0]
+    assert c == pytest.approx(0.03, rel=1e-9) and c > ENERGY_CLOSURE_LIMIT
+    # the moments' work the beam never felt: missing from the drive side without feedback
+    unfed = dict(e, drive_work=e["drive_work"] - e["cell_moment_work"])
+    assert energy_closure(unfed, [0], False)[0] < 1e-14
+    assert energy_closure(unfed, [0], True)[0] > 1e-6
+    # rig: work of the cells on the particles = particle energy change + particle dissipation
+    particle = e["particle_kinetic"] + e["particle_potential"] + e["contact_elastic"]
+    rig = dict(e, cell_moment_work=np.zeros_like(particle),
+               cell_heave_work=-(particle - particle[:, :1] + e["normal_damping"] + e["friction"]))
+    assert energy_closure(rig, [1], True)[0] < 1e-14
+    lost = dict(rig, friction=rig["friction"] * 0.9)  # a tenth of the friction loss missing from the ledger
+    assert energy_closure(lost, [1], True)[0] == pytest.approx(
+        0.1 * rig["friction"][0, -1] / np.max(np.abs(rig["cell_heave_work"])), rel=1e-9)
+    none = {k: np.zeros_like(v) for k, v in e.items()}
+    assert np.isnan(energy_closure(none, [0], True)[0])
+    beam = {k: e[k] for k in ("beam_kinetic", "beam_strain", "modal_damping")}
+    beam["drive_work"] = (e["beam_kinetic"] + e["beam_strain"] - e["beam_kinetic"][:, :1] - e["beam_strain"][:, :1]
+                          + e["modal_damping"])
+    assert energy_closure(beam, [0], True)[0] < 1e-14
+
+
+def test_a_run_whose_ledger_exceeds_the_limit_is_kept_and_flagged(tmp_path, monkeypatch, capsys):
+    """A real run checked against a limit it cannot meet (1e-15): the record stays complete, the file names the
+    case and the closure, and the warning reaches stderr."""
+    import warpdamp.api as api
+
+    monkeypatch.setattr(api, "ENERGY_CLOSURE_LIMIT", 1e-15)
+    out = tmp_path / "flagged.h5"
+    res = warpdamp.run(warpdamp.load_config(_cfg("cpu", True)), str(out), progress=False)
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete"
+        msg = f.attrs["warning_energy_case_0"]
+    assert f"{res.summary['energy_closure'][0]:.3g}" in msg and "case 0" in msg
+    assert "case 0: the energy ledger closes only to" in capsys.readouterr().err

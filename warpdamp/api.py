@@ -354,6 +354,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        wall_s_per_simulated_s=wall / run_c["duration"],
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
+        summary["energy_closure"] = _energy_check(writer, model)
         solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
         _write_acquisition(writer, model, c, psi_s)
@@ -508,6 +509,76 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
         _flush(writer, model, buf, n, done, every, psi_s)
         done += n
         bar.update(settle_offset + k * every * model.dt, phase="record")
+
+
+# largest relative closure of a record's energy ledger that still counts as closed (measured: see
+# energy_closure)
+ENERGY_CLOSURE_LIMIT = 0.01
+
+
+def energy_closure(energy: dict, case_kind, moment_feedback: bool) -> np.ndarray:
+    """Per case, how far a record's energy ledger is from closing: the largest |imbalance| over the record
+    divided by the largest |work put in|, NaN where no work was put in.
+
+    ``energy[name]`` [J], shape (n_cases, n) as in ``/energy``. A beam case (``case_kind`` 0) balances the drive
+    work against the change of the stored energy (beam, particles, contacts) and the dissipation (modal damping,
+    normal damping, friction); without moment feedback the cells' moments do work on the particles that the beam
+    never feels (added back). A rig case (prescribed cell motion, no beam) balances the work of the cells on the
+    particles against the particles' energy change and dissipation.
+
+    Measured (CPU, float64; ``tests/test_ledger.py`` and the paper's 80 cells): 0.85e-3 to 1.4e-3 over 10-15 ms
+    of driven record, from the ledger's own quadrature; so ``ENERGY_CLOSURE_LIMIT`` is 1e-2."""
+    kinds = np.asarray(case_kind).reshape(-1)
+    zero = np.zeros_like(np.asarray(energy["drive_work"], dtype=float))
+
+    def e(name):  # a record without particles (the bare beam's exact response) has no particle columns
+        return np.asarray(energy.get(name, zero), dtype=float)
+
+    particle = e("particle_kinetic") + e("particle_potential") + e("contact_elastic")
+    particle_diss = e("normal_damping") + e("friction")
+    cells_in = -(e("cell_heave_work") + e("cell_moment_work"))
+    stored = particle + e("beam_kinetic") + e("beam_strain")
+    unfed = 0.0 if moment_feedback else e("cell_moment_work")
+    beam = e("drive_work") - (stored - stored[:, :1]) - particle_diss - e("modal_damping") + unfed
+    rig = cells_in - (particle - particle[:, :1]) - particle_diss
+    out = np.full(len(kinds), np.nan)
+    for k, kind in enumerate(kinds):
+        bal, put = (beam[k], e("drive_work")[k]) if kind == 0 else (rig[k], cells_in[k])
+        scale = np.max(np.abs(put)) if put.size else 0.0
+        if scale > 0.0 and np.isfinite(scale):
+            out[k] = np.max(np.abs(bal)) / scale
+    return out
+
+
+def _energy_check(writer, model):
+    """After the record: the closure of each case's energy ledger (:func:`energy_closure`) into ``/energy``
+    (attribute ``closure``) and a list for the summary; a case over ``ENERGY_CLOSURE_LIMIT``, or not finite,
+    gets a warning on stderr and in ``warning_energy_case_{k}`` on ``/`` (the record is kept: the file says why
+    it is suspect)."""
+    import sys
+
+    g = writer.f["energy"]
+    if "drive_work" not in g or g["drive_work"].shape[-1] == 0:
+        return []
+    energy = {name: g[name][...] for name in g}
+    closure = energy_closure(energy, model.host["case_kind"], model.moment_feedback)
+    g.attrs["closure"] = closure
+    g.attrs["closure_definition"] = ("per case: max |drive work - stored energy change - dissipation| / "
+                                     "max |drive work| (rig cases: the particles' ledger)")
+    warnings = []
+    for k, v in enumerate(closure):
+        bad_values = not all(np.all(np.isfinite(energy[name][k])) for name in energy)
+        if bad_values or (np.isfinite(v) and v > ENERGY_CLOSURE_LIMIT):
+            what = "has values that are not finite" if bad_values else (
+                f"closes only to {v:.3g} of the work put in (limit {ENERGY_CLOSURE_LIMIT:g})")
+            msg = (f"case {k}: the energy ledger {what}, so the record is suspect: a time step too large for the "
+                   "contact stiffness, or a fault of the solver on this device; compare a short run with "
+                   "run.coupling = \"stage\" or on the CPU")
+            writer.f.attrs[f"warning_energy_case_{k}"] = msg
+            warnings.append(msg)
+    if warnings:
+        print("\n".join(f"warpdamp: warning: {m}" for m in warnings), file=sys.stderr)
+    return [None if not np.isfinite(v) else float(v) for v in closure]
 
 
 def _check_block(writer, solver, window):
