@@ -354,7 +354,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        wall_s_per_simulated_s=wall / run_c["duration"],
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
-        summary["energy_closure"] = _energy_check(writer, model)
+        summary["energy_closure"] = _energy_check(writer, model, check=not bare)
         solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
         _write_acquisition(writer, model, c, psi_s)
@@ -550,11 +550,13 @@ def energy_closure(energy: dict, case_kind, moment_feedback: bool) -> np.ndarray
     return out
 
 
-def _energy_check(writer, model):
+def _energy_check(writer, model, check: bool = True):
     """After the record: the closure of each case's energy ledger (:func:`energy_closure`) into ``/energy``
-    (attribute ``closure``) and a list for the summary; a case over ``ENERGY_CLOSURE_LIMIT``, or not finite,
-    gets a warning on stderr and in ``warning_energy_case_{k}`` on ``/`` (the record is kept: the file says why
-    it is suspect)."""
+    (attribute ``closure``) and a list for the summary; with ``check``, a case over ``ENERGY_CLOSURE_LIMIT``, or
+    not finite, gets a warning on stderr and in ``warning_energy_case_{k}`` on ``/`` (the record is kept: the
+    file says why it is suspect). The bare beam's exact path is not checked: its ledger is a trapezoid rule on
+    the drive's sample grid after the fact, not the solver's, and misses by ~1 % where modes reach a quarter of
+    that rate (measured: 1.2e-2 at 2.6 kHz on a 10 kHz grid)."""
     import sys
 
     g = writer.f["energy"]
@@ -563,10 +565,11 @@ def _energy_check(writer, model):
     energy = {name: g[name][...] for name in g}
     closure = energy_closure(energy, model.host["case_kind"], model.moment_feedback)
     g.attrs["closure"] = closure
+    g.attrs["closure_checked"] = bool(check)
     g.attrs["closure_definition"] = ("per case: max |drive work - stored energy change - dissipation| / "
                                      "max |drive work| (rig cases: the particles' ledger)")
     warnings = []
-    for k, v in enumerate(closure):
+    for k, v in enumerate(closure if check else []):
         bad_values = not all(np.all(np.isfinite(energy[name][k])) for name in energy)
         if bad_values or (np.isfinite(v) and v > ENERGY_CLOSURE_LIMIT):
             what = "has values that are not finite" if bad_values else (
