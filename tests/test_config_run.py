@@ -196,3 +196,18 @@ def test_contact_list_failure_stops_the_record_and_keeps_the_valid_part(device, 
         assert t[-1] == pytest.approx(0.001) and len(t) == 21  # t = 0 and the first block's 20 samples
         assert f.attrs["status"].startswith("interrupted")
         assert "not valid" in f.attrs["warning_contact_lists"]
+
+
+def test_cli_run_reports_the_energy_ledger_closure(tmp_path, capsys):
+    """``warpdamp run`` prints the worst case's ledger closure, the summary's value, under the 1 % limit."""
+    import json
+
+    cfg = tmp_path / "small.toml"
+    cfg.write_text('[cells]\nlayout = "list"\npositions = [0.80, 0.82]\n[particles]\nper_cell = 6\n'
+                   '[run]\nduration = 0.004\nsettle_time = 0.002\ndevice = "cpu"\nrecord_rate = 20000.0\n')
+    assert main(["run", str(cfg), "-o", str(tmp_path / "small.h5"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads(out.strip().splitlines()[-1])
+    worst = max(summary["energy_closure"])
+    assert 0.0 < worst < warpdamp.api.ENERGY_CLOSURE_LIMIT
+    assert f"energy ledger closes to {worst:.2g} of the work put in" in out

@@ -33,6 +33,9 @@ def _run(args) -> int:
     print("  fill fraction " + ", ".join(f"{f:.3f}" for f in s["fill_fraction"]))
     print(f"  record: {s['steps']} steps in {s['record_wall_s']:.1f} s wall "
           f"({s['wall_s_per_simulated_s']:.3g} wall-s per simulated s)")
+    closure = [c for c in s.get("energy_closure", []) if c is not None]
+    if closure:
+        print(f"  energy ledger closes to {max(closure):.2g} of the work put in (worst case)")
     if args.quiet:
         print(json.dumps(s))
     return 0
