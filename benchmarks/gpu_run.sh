@@ -96,8 +96,9 @@ for what in "${@:-all}"; do
     # process, three 16-case packings, the interval's close and the riding sample on CUDA, the ad73888 baseline
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:owner,8:float64:1:items,4:float64:1:items,4:float64:1:owner,16:float64:1:items
-    timeout 90 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" "$repo/tests/test_ledger.py" -k "close_of_cases or riding or ledger_closes" 2>&1 \
+      | tail -6 | tee "$OUT/pytest_cuda_close.txt"
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
       --variants 1:float64:16:owner:10,4:float64:16:items,2:float64:16:owner:5
     if [ -d /tmp/wdb_b_ad73888 ]; then
