@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|micro|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -89,6 +89,15 @@ for what in "${@:-all}"; do
       PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
         --subcycle-steps 10 --variants 8:float64:1
     fi ;;
+  esac
+  case $what in
+  micro)
+    # the least for a lease of ~2 min: the interval's close and the riding sample on CUDA, then this commit's two
+    # layouts for one case (a shorter settle and drive than the other targets: compare within the call only)
+    timeout 70 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_close.txt"
+    T=${T1:-80} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 8:float64:1:items,8:float64:1:owner ;;
   esac
   case $what in
   first)
