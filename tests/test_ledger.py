@@ -114,3 +114,34 @@ def test_a_run_whose_ledger_exceeds_the_limit_is_kept_and_flagged(tmp_path, monk
         msg = f.attrs["warning_energy_case_0"]
     assert f"{res.summary['energy_closure'][0]:.3g}" in msg and "case 0" in msg
     assert "case 0: the energy ledger closes only to" in capsys.readouterr().err
+
+
+def test_run_check_reads_the_ledger_in_slabs_and_flags_each_bad_case(tmp_path, monkeypatch, capsys):
+    """The run's check (``_energy_check``) reads ``/energy`` in slabs (here of 7 samples, so 29 slabs of 200
+    samples): the closures equal ``energy_closure`` of the whole arrays; a case 3 % off is flagged with its closure,
+    a case with a NaN sample is flagged as not finite, the closed case is not."""
+    from types import SimpleNamespace
+
+    import warpdamp.api as api
+
+    e = _closed_ledger()
+    three = {k: np.repeat(v, 3, axis=0) for k, v in e.items()}
+    three["drive_work"][1, 150] += 0.03 * np.max(np.abs(e["drive_work"]))
+    three["friction"][2, 77] = np.nan
+    monkeypatch.setattr(api, "_LEDGER_SLAB", 7)
+    with h5py.File(tmp_path / "ledger.h5", "w") as f:
+        g = f.create_group("energy")
+        for k, v in three.items():
+            g.create_dataset(k, data=v)
+        model = SimpleNamespace(host={"case_kind": np.zeros(3, dtype=np.int32)}, moment_feedback=True)
+        closure = api._energy_check(SimpleNamespace(f=f), model)
+        attrs = dict(f.attrs)
+    whole = api.energy_closure(three, [0, 0, 0], True)
+    assert closure[0] == pytest.approx(whole[0], rel=1e-12) and closure[0] < 1e-14
+    assert closure[1] == pytest.approx(whole[1], rel=1e-12) and closure[1] == pytest.approx(0.03, rel=1e-9)
+    assert closure[2] is None
+    assert "warning_energy_case_0" not in attrs
+    assert f"{closure[1]:.3g} of the work put in" in attrs["warning_energy_case_1"]
+    assert "not finite" in attrs["warning_energy_case_2"]
+    err = capsys.readouterr().err
+    assert "case 1: the energy ledger" in err and "case 2: the energy ledger" in err

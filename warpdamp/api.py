@@ -516,6 +516,34 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
 ENERGY_CLOSURE_LIMIT = 0.01
 
 
+def _ledger_extremes(energy: dict, kinds, moment_feedback: bool, first: dict | None = None):
+    """Per case, the largest |imbalance| and the largest |work put in| over a slab of samples of the ledger
+    (see :func:`energy_closure`), and whether every value is finite. ``first`` holds the stored energies of the
+    record's first sample (``"beam"``, ``"rig"``: arrays (n_cases,)); None takes this slab's first column. Returns
+    (imbalance (n_cases,), put in (n_cases,), finite (n_cases,), first)."""
+    drive = np.asarray(energy["drive_work"], dtype=float)
+    zero = np.zeros_like(drive)
+
+    def e(name):  # a record without particles (the bare beam's exact response) has no particle columns
+        return np.asarray(energy.get(name, zero), dtype=float)
+
+    particle = e("particle_kinetic") + e("particle_potential") + e("contact_elastic")
+    particle_diss = e("normal_damping") + e("friction")
+    cells_in = -(e("cell_heave_work") + e("cell_moment_work"))
+    stored = particle + e("beam_kinetic") + e("beam_strain")
+    if first is None:
+        first = {"beam": stored[:, 0].copy(), "rig": particle[:, 0].copy()}
+    unfed = 0.0 if moment_feedback else e("cell_moment_work")
+    beam = drive - (stored - first["beam"][:, None]) - particle_diss - e("modal_damping") + unfed
+    rig = cells_in - (particle - first["rig"][:, None]) - particle_diss
+    is_rig = (np.asarray(kinds).reshape(-1) != 0)[:, None]
+    bal = np.where(is_rig, rig, beam)
+    put = np.where(is_rig, cells_in, drive)
+    finite = np.all(np.isfinite(bal), axis=1) & np.all(np.isfinite(put), axis=1)
+    with np.errstate(invalid="ignore"):
+        return np.max(np.abs(bal), axis=1), np.max(np.abs(put), axis=1), finite, first
+
+
 def energy_closure(energy: dict, case_kind, moment_feedback: bool) -> np.ndarray:
     """Per case, how far a record's energy ledger is from closing: the largest |imbalance| over the record
     divided by the largest |work put in|, NaN where no work was put in.
@@ -526,53 +554,54 @@ def energy_closure(energy: dict, case_kind, moment_feedback: bool) -> np.ndarray
     never feels (added back). A rig case (prescribed cell motion, no beam) balances the work of the cells on the
     particles against the particles' energy change and dissipation.
 
-    Measured (CPU, float64; ``tests/test_ledger.py`` and the paper's 80 cells): 0.85e-3 to 1.4e-3 over 10-15 ms
-    of driven record, from the ledger's own quadrature; so ``ENERGY_CLOSURE_LIMIT`` is 1e-2."""
-    kinds = np.asarray(case_kind).reshape(-1)
-    zero = np.zeros_like(np.asarray(energy["drive_work"], dtype=float))
+    Measured (CPU, float64; ``tests/test_ledger.py`` and the paper's 80 cells): 0.85e-3 to 1.9e-3 over 10-200 ms
+    of driven record, from the ledger's own quadrature, flat in the record's length; so
+    ``ENERGY_CLOSURE_LIMIT`` is 1e-2."""
+    bal, put, _, _ = _ledger_extremes(energy, case_kind, moment_feedback)
+    return _closure_ratio(bal, put)
 
-    def e(name):  # a record without particles (the bare beam's exact response) has no particle columns
-        return np.asarray(energy.get(name, zero), dtype=float)
 
-    particle = e("particle_kinetic") + e("particle_potential") + e("contact_elastic")
-    particle_diss = e("normal_damping") + e("friction")
-    cells_in = -(e("cell_heave_work") + e("cell_moment_work"))
-    stored = particle + e("beam_kinetic") + e("beam_strain")
-    unfed = 0.0 if moment_feedback else e("cell_moment_work")
-    beam = e("drive_work") - (stored - stored[:, :1]) - particle_diss - e("modal_damping") + unfed
-    rig = cells_in - (particle - particle[:, :1]) - particle_diss
-    out = np.full(len(kinds), np.nan)
-    for k, kind in enumerate(kinds):
-        bal, put = (beam[k], e("drive_work")[k]) if kind == 0 else (rig[k], cells_in[k])
-        scale = np.max(np.abs(put)) if put.size else 0.0
-        if scale > 0.0 and np.isfinite(scale):
-            out[k] = np.max(np.abs(bal)) / scale
+def _closure_ratio(bal, put):
+    out = np.full(len(put), np.nan)
+    ok = np.isfinite(put) & (put > 0.0)
+    out[ok] = bal[ok] / put[ok]
     return out
 
 
+#: samples of the ledger read at a time by the run's check (a 40 s record at 50 kHz has 2e6 per case)
+_LEDGER_SLAB = 1 << 17
+
+
 def _energy_check(writer, model, check: bool = True):
-    """After the record: the closure of each case's energy ledger (:func:`energy_closure`) into ``/energy``
-    (attribute ``closure``) and a list for the summary; with ``check``, a case over ``ENERGY_CLOSURE_LIMIT``, or
-    not finite, gets a warning on stderr and in ``warning_energy_case_{k}`` on ``/`` (the record is kept: the
-    file says why it is suspect). The bare beam's exact path is not checked: its ledger is a trapezoid rule on
-    the drive's sample grid after the fact, not the solver's, and misses by ~1 % where modes reach a quarter of
-    that rate (measured: 1.2e-2 at 2.6 kHz on a 10 kHz grid)."""
+    """After the record: the closure of each case's energy ledger (:func:`energy_closure`, read from the file in
+    slabs of ``_LEDGER_SLAB`` samples) into ``/energy`` (attribute ``closure``) and a list for the summary; with
+    ``check``, a case over ``ENERGY_CLOSURE_LIMIT``, or with values that are not finite, gets a warning on stderr
+    and in ``warning_energy_case_{k}`` on ``/`` (the record is kept: the file says why it is suspect). The bare
+    beam's exact path is not checked: its ledger is a trapezoid rule on the drive's sample grid after the fact,
+    not the solver's, and misses by ~1 % where modes reach a quarter of that rate (measured: 1.2e-2 at 2.6 kHz
+    on a 10 kHz grid)."""
     import sys
 
     g = writer.f["energy"]
     if "drive_work" not in g or g["drive_work"].shape[-1] == 0:
         return []
-    energy = {name: g[name][...] for name in g}
-    closure = energy_closure(energy, model.host["case_kind"], model.moment_feedback)
+    n = g["drive_work"].shape[-1]
+    kinds = model.host["case_kind"]
+    bal = put = finite = first = None
+    for a in range(0, n, _LEDGER_SLAB):
+        slab = {name: g[name][:, a:a + _LEDGER_SLAB] for name in g}
+        b, p, f, first = _ledger_extremes(slab, kinds, model.moment_feedback, first)
+        bal, put, finite = (b, p, f) if bal is None else (np.fmax(bal, b), np.fmax(put, p), finite & f)
+    closure = _closure_ratio(bal, put)
+    closure[~finite] = np.nan
     g.attrs["closure"] = closure
     g.attrs["closure_checked"] = bool(check)
     g.attrs["closure_definition"] = ("per case: max |drive work - stored energy change - dissipation| / "
                                      "max |drive work| (rig cases: the particles' ledger)")
     warnings = []
     for k, v in enumerate(closure if check else []):
-        bad_values = not all(np.all(np.isfinite(energy[name][k])) for name in energy)
-        if bad_values or (np.isfinite(v) and v > ENERGY_CLOSURE_LIMIT):
-            what = "has values that are not finite" if bad_values else (
+        if not finite[k] or (np.isfinite(v) and v > ENERGY_CLOSURE_LIMIT):
+            what = "has values that are not finite" if not finite[k] else (
                 f"closes only to {v:.3g} of the work put in (limit {ENERGY_CLOSURE_LIMIT:g})")
             msg = (f"case {k}: the energy ledger {what}, so the record is suspect: a time step too large for the "
                    "contact stiffness, or a fault of the solver on this device; compare a short run with "
