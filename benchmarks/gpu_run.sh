@@ -41,6 +41,20 @@ baselines() {
       --subcycle-steps 10 --variants 8:float64:1
   done
 }
+# the CUDA tests of the one-launch interval's close and the riding sample (and more with extra -k terms):
+#   cudaclose SECONDS [FILES_AND_TERMS]
+cudaclose() {
+  timeout "$1" python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+    "$repo/tests/test_subcycle.py" ${3:-} -k "close_of_cases or riding${2:-}" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+}
+# the ad73888 baseline (before the one-launch interval and sample), one case, where staged
+base_ad73888() {
+  if [ -d /tmp/wdb_b_ad73888 ]; then
+    echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
+    PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
+      --subcycle-steps 10 --variants 8:float64:1
+  fi
+}
 for what in "${@:-all}"; do
   case $what in
   quick)
@@ -82,20 +96,14 @@ for what in "${@:-all}"; do
     # then the ad73888 baseline (before the one-launch interval and sample) alone
     T=${T1:-120} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:owner,8:float64:1:items
-    timeout 90 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
-    if [ -d /tmp/wdb_b_ad73888 ]; then
-      echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
-        --subcycle-steps 10 --variants 8:float64:1
-    fi ;;
+    cudaclose 90
+    base_ad73888 ;;
   esac
   case $what in
   micro)
     # the least for a lease of ~2 min: the interval's close and the riding sample on CUDA, then this commit's two
     # layouts for one case (a shorter settle and drive than the other targets: compare within the call only)
-    timeout 70 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "close_of_cases or riding" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_close.txt"
+    cudaclose 70
     T=${T1:-80} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:items,8:float64:1:owner ;;
   esac
@@ -105,16 +113,10 @@ for what in "${@:-all}"; do
     # process, three 16-case packings, the interval's close and the riding sample on CUDA, the ad73888 baseline
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:owner,8:float64:1:items,4:float64:1:items,4:float64:1:owner,16:float64:1:items
-    timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" "$repo/tests/test_ledger.py" -k "close_of_cases or riding or ledger_closes" 2>&1 \
-      | tail -6 | tee "$OUT/pytest_cuda_close.txt"
+    cudaclose 150 " or ledger_closes" "$repo/tests/test_ledger.py"
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
       --variants 1:float64:16:owner:10,4:float64:16:items,2:float64:16:owner:5
-    if [ -d /tmp/wdb_b_ad73888 ]; then
-      echo "baseline b_ad73888:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_b_ad73888 T=90 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 \
-        --subcycle-steps 10 --variants 8:float64:1
-    fi ;;
+    base_ad73888 ;;
   esac
   case $what in
   lean)
