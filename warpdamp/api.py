@@ -354,10 +354,11 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                        wall_s_per_simulated_s=wall / run_c["duration"],
                        particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
         bar.close()
-        summary["energy_closure"] = _energy_check(writer, model, check=not bare)
         solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
         _write_acquisition(writer, model, c, psi_s)
+        # last, once the results are written: it only reads them
+        summary["energy_closure"] = _energy_check(writer, model, check=not bare)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt:
         status = "interrupted: keyboard interrupt (the record so far is kept)"

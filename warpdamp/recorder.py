@@ -10,8 +10,9 @@ Layout (every dataset has a ``units`` attribute; arrays are case-first, time-las
 - ``/energy/<name>`` [J] (n_cases, n): the ledger (drive_work, modal_damping, normal_damping, friction,
   cell_heave_work, cell_moment_work), beam_kinetic, beam_strain, particle_kinetic,
   particle_potential, contact_elastic; attr ``closure`` (per case: how far the ledger is from closing, a
-  fraction of the work put in; ``warning_energy_case_<k>`` on ``/`` where over 1 %); ``/cells/force_z`` [N], ``/cells/moment_x`` [N m] (samples) and
-  ``/cells/impulse_z`` [N s] (its time integral; increments / interval = exact interval means) (n_cases, n)
+  fraction of the work put in; ``warning_energy_case_<k>`` on ``/`` where over 1 %); ``/cells/force_z`` [N],
+  ``/cells/moment_x`` [N m] (samples) and ``/cells/impulse_z`` [N s] (its time integral; increments / interval
+  = exact interval means) (n_cases, n)
 - ``/acquisition/time`` [s] (n_acq,), ``/acquisition/force`` [N] (n_cases, n_acq),
   ``/acquisition/acceleration`` [m/s^2] (n_cases, n_sensors, n_acq), attr ``sample_rate`` [Hz]
 - ``/sensors/positions`` [m], ``/sensors/names``; ``/modal/*``; ``/particles/*``; ``/snapshots/<k>/*``
