@@ -176,11 +176,16 @@ def test_contact_list_failure_stops_the_record_and_keeps_the_valid_part(device, 
 
     from warpdamp.solver import SolverSubcycle
 
-    calls = {}
+    solvers, calls = [], []  # the solvers are held, so that a collected one's id cannot come back as the next's
 
     def failing_check(self):  # the settle's solver checks once; the record's fails at its second block
-        calls[id(self)] = calls.get(id(self), 0) + 1
-        if calls[id(self)] == 2:
+        k = next((j for j, s in enumerate(solvers) if s is self), None)
+        if k is None:
+            solvers.append(self)
+            calls.append(0)
+            k = len(solvers) - 1
+        calls[k] += 1
+        if calls[k] == 2:
             raise RuntimeError("subcycled coupling: lists overflowed, the record after that point is not valid")
 
     monkeypatch.setattr(SolverSubcycle, "check", failing_check)
