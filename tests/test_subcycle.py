@@ -448,3 +448,28 @@ def test_recorder_samples_riding_on_the_next_interval_equal_sample_launches(devi
         assert np.array_equal(x, y)
     for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy", "step"):
         assert np.array_equal(getattr(a, name).numpy(), getattr(b, name).numpy()), name
+
+
+def test_a_dropped_state_cannot_hand_its_prepared_predictor_to_a_new_one(device):
+    """The solver knows the states whose cell predictor it prepared, and its captured graphs, by id: it holds
+    those states, so that one the caller drops cannot pass its id (and with it a stale predictor, or a graph
+    over freed arrays) to the next state made. A new state is then prepared afresh: its run equals a fresh
+    solver's, bitwise."""
+    import gc
+    import weakref
+
+    model, st = _settled(6, device)
+    solver = SolverSubcycle(model, n_sub=10)
+    a = _copy(model, st)
+    solver.step(a, 50)
+    held = weakref.ref(a)
+    del a
+    gc.collect()
+    assert held() is not None
+    b = _copy(model, st)
+    assert id(b) not in solver._ready
+    solver.step(b, 50)
+    c = _copy(model, st)
+    SolverSubcycle(model, n_sub=10).step(c, 50)
+    for name in ("modal_q", "modal_qd", "particle_q", "energy"):
+        assert np.array_equal(getattr(b, name).numpy(), getattr(c, name).numpy()), name

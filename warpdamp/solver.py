@@ -119,8 +119,9 @@ class SolverRK4:
                 for _ in range(n_steps):
                     for cmd in launches:
                         cmd.launch()
-            self._graphs[key] = capture.graph
-        return self._graphs[key]
+            # the graph holds the state's arrays: the state is held with it, so that its id stays its own
+            self._graphs[key] = (capture.graph, state)
+        return self._graphs[key][0]
 
     def step(self, state: State, n_steps: int = 1):
         """Advance ``state`` in place by ``n_steps`` RK4 steps of ``model.dt``."""
@@ -333,7 +334,8 @@ class SolverSubcycle:
         self._dt = wp.float64(model.dt)
         self._g = wp.vec3d(*model.gravity)
         self._graphs = {}
-        self._ready = set()
+        # the states the cell predictor holds, by id (each held, so that no later state can take its id)
+        self._ready = {}
 
     def check(self):
         """Raise if a particle moved too fast for the contact lists, or the contact candidates overflowed the
@@ -403,7 +405,7 @@ class SolverSubcycle:
         # load the particle kernel for its block size outside any graph capture: zero steps leave the
         # state as it is
         self._particles(state, 0)
-        self._ready.add(id(state))
+        self._ready[id(state)] = state
 
     def _particles(self, state: State, n_sub: int, eval_only: bool = False, out=None, close: bool = False,
                    at_rest: bool = False, sample=None):
@@ -434,7 +436,7 @@ class SolverSubcycle:
     def advance_particles_at_rest(self, state: State, n_steps: int):
         """``n_steps`` RK4 steps of the particles in cells held at rest (no beam update): the settle.
         The next :meth:`step` re-initializes the cell predictor from the modal state."""
-        self._ready.discard(id(state))
+        self._ready.pop(id(state), None)
         self._particles(state, n_steps, at_rest=True)
 
     def _interval(self, state: State, sample=None):
@@ -456,8 +458,8 @@ class SolverSubcycle:
                 with wp.ScopedCapture(device=self.model.device) as capture:
                     for _ in range(n_int):
                         self._interval(state)
-                self._graphs[key] = capture.graph
-            wp.capture_launch(self._graphs[key])
+                self._graphs[key] = (capture.graph, state)
+            wp.capture_launch(self._graphs[key][0])
             return
         for _ in range(n_int):
             self._interval(state)
@@ -501,5 +503,5 @@ def record_block(solver, state: State, buf: RecordBuffer, n_rows: int, every: in
     if key not in solver._graphs:
         with wp.ScopedCapture(device=solver.model.device) as capture:
             launch_all()
-        solver._graphs[key] = capture.graph
-    wp.capture_launch(solver._graphs[key])
+        solver._graphs[key] = (capture.graph, state, buf)  # held with the graph that holds their arrays
+    wp.capture_launch(solver._graphs[key][0])
