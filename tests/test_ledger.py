@@ -145,3 +145,22 @@ def test_run_check_reads_the_ledger_in_slabs_and_flags_each_bad_case(tmp_path, m
     assert "not finite" in attrs["warning_energy_case_2"]
     err = capsys.readouterr().err
     assert "case 1: the energy ledger" in err and "case 2: the energy ledger" in err
+
+
+def test_a_failing_ledger_check_fails_no_finished_record(tmp_path, monkeypatch, capsys):
+    """The check runs last and only reads: should it fail, the record still ends complete, the file and stderr say
+    that the check failed, and the summary has no closure to mislead."""
+    import warpdamp.api as api
+
+    def broken(*args, **kwargs):
+        raise KeyError("drive_work")
+
+    monkeypatch.setattr(api, "_energy_check", broken)
+    out = tmp_path / "unchecked.h5"
+    res = warpdamp.run(warpdamp.load_config(_cfg("cpu", True)), str(out), progress=False)
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete"
+        assert "KeyError" in f.attrs["warning_energy_check"]
+        assert f["acquisition/force"].shape[-1] > 0
+    assert "energy_closure" not in res.summary
+    assert "the energy-ledger check failed" in capsys.readouterr().err

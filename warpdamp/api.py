@@ -357,8 +357,15 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
         _write_acquisition(writer, model, c, psi_s)
-        # last, once the results are written: it only reads them
-        summary["energy_closure"] = _energy_check(writer, model, check=not bare)
+        # last, once the results are written: it only reads them, and its own failure fails no finished record
+        try:
+            summary["energy_closure"] = _energy_check(writer, model, check=not bare)
+        except Exception as exc:  # noqa: BLE001
+            import sys
+
+            writer.f.attrs["warning_energy_check"] = f"the energy-ledger check failed: {type(exc).__name__}: {exc}"
+            print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
+                  "is complete", file=sys.stderr)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt:
         status = "interrupted: keyboard interrupt (the record so far is kept)"
