@@ -638,7 +638,8 @@ MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 5) // 3
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
-                              phase_clocks: bool = False, law=None, lanes: int | None = None, layout: str = "items"):
+                              phase_clocks: bool = False, law=None, lanes: int | None = None, layout: str = "items",
+                              serial: bool = False):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
@@ -652,7 +653,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     ``layout`` "items" evaluates every pair of cell mates once as a contact item and sums the items per particle
     after a barrier; "owner" has each particle's group evaluate its own candidates (pairs from both sides) and
     advance the particle in the same phase: one barrier per stage and a one-pass list rebuild for twice the pair
-    evaluations."""
+    evaluations. ``serial`` (owner layout, one lane, this package's float64 law; one-thread blocks: the CPU)
+    evaluates each pair once, from its lower particle, and keeps the reaction for the higher one, whose sum it
+    joins in the same order; a launch must then have one thread per block."""
     if layout not in ("items", "owner"):
         raise ValueError(f"layout must be items or owner, got {layout!r}")
     if contact_precision not in ("float64", "float32"):
@@ -660,7 +663,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
         raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
     key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
-           0 if lanes is None else int(lanes), layout)
+           0 if lanes is None else int(lanes), layout, bool(serial))
     owner = layout == "owner"
     clocks = bool(phase_clocks)
     fixed_lanes = key[5]
@@ -669,6 +672,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     # the owner layout evaluates both kinds of contact through one law where the law is this package's
     # float64 one (the float32 and profiling laws take a branch per kind)
     unified = law is contact
+    serial = bool(serial)
+    if serial and (layout != "owner" or not unified or (lanes is not None and int(lanes) != 1)):
+        raise ValueError("the serial kernel is the owner layout's with one lane and the float64 law")
     pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
@@ -981,10 +987,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
                         # sides, each side its half of the pair's powers and energy), sums them, and its first lane
                         # advances it
+                        if wp.static(serial):
+                            # one thread runs the block (the CPU): each pair once, from its lower particle, whose
+                            # reaction waits in the item buffer for the higher one (the sums in the same order)
+                            for p in range(count):
+                                _item_set_vec(p * _ITEM_STRIDE, zv)
+                                _item_set_vec(p * _ITEM_STRIDE + 3, zv)
                         for p in range(g, p_end, groups):
                             f = zv
                             tq = zv
                             if p < count:
+                                if wp.static(serial):
+                                    f = _item_vec(p * _ITEM_STRIDE)
+                                    tq = _item_vec(p * _ITEM_STRIDE + 3)
                                 bp = p * _STRIDE
                                 pi = _sh_vec(bp + rd)
                                 vi = _sh_vec(bp + rd + 3)
@@ -993,6 +1008,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 mi = _sh(bp + 37)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
+                                    if wp.static(serial):
+                                        if k < p:
+                                            continue  # the lower particle's evaluation left its reaction
                                     if wp.static(unified):
                                         # a warp's lanes hold cell mates and planes alike: only the kinematics
                                         # of the contact branch, its law runs once for both kinds
@@ -1004,6 +1022,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         kb = zero
                                         m_eff = zero
                                         arm_i = zero
+                                        arm_j = zero
                                         arm = zv
                                         kf = zero
                                         al = zero
@@ -1018,7 +1037,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             kf = kpp
                                             al = a_pp
                                             mu = mu_pp
-                                            hw = half
+                                            if wp.static(not serial):
+                                                hw = half
                                         else:
                                             kp = k - count
                                             touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(
@@ -1034,6 +1054,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                                 nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, friction_rate)
                                             f = f + fc
                                             tq = tq + wp.cross(arm_i * nrm, fc)
+                                            if wp.static(serial):
+                                                if k < count:
+                                                    ik = k * _ITEM_STRIDE
+                                                    _item_set_vec(ik, _item_vec(ik) - fc)
+                                                    _item_set_vec(ik + 3, _item_vec(ik + 3) + wp.cross(arm_j * nrm, fc))
                                             i_pn = i_pn + bh * (hw * (fn - fe) * dd)
                                             i_pf = i_pf + bh * (-hw * wp.dot(f_fr, v_t))
                                             if last:

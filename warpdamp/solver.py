@@ -298,8 +298,10 @@ class SolverSubcycle:
         self.min_blocks = int(min_blocks)
         if layout is None:
             layout = "items" if cuda else "owner"
+        # one-thread blocks (the CPU) evaluate each pair once in the owner layout with the float64 law
+        self.serial = layout == "owner" and self.block_dim == 1 and contact_precision == "float64" and law is None
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks,
-                                                 law, lanes=self.lanes, layout=layout)
+                                                 law, lanes=self.lanes, layout=layout, serial=self.serial)
         self.layout = layout
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
