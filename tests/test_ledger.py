@@ -71,8 +71,8 @@ def _closed_ledger(n=200, seed=0):
 def test_energy_closure_flags_a_ledger_that_does_not_close():
     """``energy_closure`` on synthetic ledgers: one that closes gives round-off; a drive work 3 % of its largest
     value off at the end gives 0.03 (over the limit); without moment feedback the moments' work is added back;
-    a rig case balances the cells' work on the particles (a tenth of its friction loss missing shows); a case without work put in gives NaN; a record without
-    particle columns (the bare beam) balances the beam alone."""
+    a rig case balances the cells' work on the particles (a tenth of its friction loss missing shows); a case
+    without work put in gives NaN; a record without particle columns (the bare beam) balances the beam alone."""
     from warpdamp.api import ENERGY_CLOSURE_LIMIT, energy_closure
 
     e = _closed_ledger()
