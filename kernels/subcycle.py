@@ -375,6 +375,14 @@ def _wall_terms(i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.f
 
 
 @wp.func
+def _no_integrals():
+    """The interval integrals of a cell (``INTERVAL_COLUMNS``: F_z, M_x, normal and friction dissipation, contact
+    energy, the powers of F_z and M_x on the cell) before any contact adds to them."""
+    zero = wp.float64(0.0)
+    return zero, zero, zero, zero, zero, zero, zero
+
+
+@wp.func
 def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
              h6: wp.float64, dt: wp.float64, gravity: wp.vec3d, v_lim: wp.float64, flag_out: wp.array[wp.int32]):
     """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
@@ -844,13 +852,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 t_now = _clock()
                 ck0 = ck0 + (t_now - t_last)
                 t_last = t_now
-            i_fz = zero
-            i_mx = zero
-            i_pn = zero
-            i_pf = zero
-            i_u = zero
-            i_pz = zero
-            i_pm = zero
+            i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm = _no_integrals()
             n_items = wp.int32(0)
             n_pairs = wp.int32(0)
             wall_base = wp.int32(0)
@@ -1206,13 +1208,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         cell_sample_out[c, 0] = r[0]
                         cell_sample_out[c, 1] = r[1]
                         cell_sample_out[c, 4] = r[4]
-                    i_fz = zero
-                    i_mx = zero
-                    i_pn = zero
-                    i_pf = zero
-                    i_u = zero
-                    i_pz = zero
-                    i_pm = zero
+                    i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm = _no_integrals()
             sampling = sample_row >= 0
             if sampling:
                 # the sample's particle energies, of the state the launch started from (still in the state
