@@ -75,10 +75,10 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         solver.clock.zero_()
     prof = _kernel_trace(trace)
     t0 = time.perf_counter()
-    block_ends = []
+    block_ends, blocks = [], []
     for k in range(n_blocks):
         record_block(solver, state, buf, rows, every)
-        buf.numpy(rows)  # the host copy of each block, as a run does
+        blocks.append(buf.numpy(rows))  # the host copy of each block, as a run does
         block_ends.append(time.perf_counter() - t0)
     wp.synchronize_device(device)
     wall = time.perf_counter() - t0
@@ -109,6 +109,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "cases_per_hour_40s": cases * 3600.0 / (40.0 * wall / sim),
         "fill_fraction": float(np.mean(__import__("warpdamp.api", fromlist=["x"]).fill_fractions(model, state))),
     }
+    out["energy_closure"] = _timed_closure(model, blocks)
     if phase_clocks:
         # the particle launches' cycles per phase over the timed part (intervals and recorder samples), per step,
         # mean over the cells and of the slowest cell
@@ -118,6 +119,22 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         out["phase_cycles_per_step"] = dict(zip(CLOCK_PHASES, ck.mean(axis=0).tolist()))
         out["phase_cycles_per_step_worst_cell"] = dict(zip(CLOCK_PHASES, ck.max(axis=0).tolist()))
     return out
+
+
+def _timed_closure(model, blocks):
+    """The worst case's energy-ledger closure over the timed part (``warpdamp.api.energy_closure``, the ledger's
+    integrals counted from the timed part's first row), so that every timing says whether its run kept its
+    physics; None where the installed package predates ``block_ledger`` (gpu_run.sh times older packages)."""
+    try:
+        from warpdamp.api import block_ledger, energy_closure
+    except ImportError:
+        return None
+    cat = [np.concatenate(a, axis=0) for a in zip(*blocks)]
+    energy = block_ledger(model, *cat)[3]
+    stored = ("beam_kinetic", "beam_strain", "particle_kinetic", "particle_potential", "contact_elastic")
+    energy = {k: v if k in stored else v - v[:, :1] for k, v in energy.items()}
+    closure = energy_closure(energy, model.host["case_kind"], model.moment_feedback)
+    return float(np.nanmax(closure)) if np.any(np.isfinite(closure)) else None
 
 
 def _kernel_trace(path):
@@ -214,6 +231,12 @@ def _report(a, r):
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")
     print(f"  wall s per simulated s      {r['wall_s_per_simulated_s']:.4g}  (40 s record: {r['wall_s_for_40s_record']:.4g} s)")
     print(f"  cases per hour (40 s each)  {r['cases_per_hour_40s']:.4g}")
+    if r.get("energy_closure") is not None:
+        from warpdamp.api import ENERGY_CLOSURE_LIMIT
+
+        c = r["energy_closure"]
+        print(f"  energy ledger closure       {c:.3g} of the work put in (worst case; "
+              + ("within" if c <= ENERGY_CLOSURE_LIMIT else "OVER") + f" the {ENERGY_CLOSURE_LIMIT:g} limit)")
     if a.trace:
         print(kernel_summary(a.trace, r["steps"]))
     if "phase_cycles_per_step" in r:

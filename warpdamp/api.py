@@ -636,19 +636,24 @@ def _check_block(writer, solver, window):
         raise WarpdampError(msg) from None
 
 
-def _flush(writer, model, buf, rows, done, every, psi_s):
+def block_ledger(model, q, qd, case):
+    """A block of recorder rows (``RecordBuffer.numpy``: q, qd (n, n_cases, n_modes), case (n, n_cases, 13)) as
+    the record stores it: q, qd (n_cases, n_modes, n), case (n_cases, 13, n), and the energy ledger [J] keyed as
+    ``/energy`` (each (n_cases, n)), the beam's energies from the modal state."""
     from .types import ENERGY_NAMES
 
-    q, qd, case = buf.numpy(rows)
-    t = (done + np.arange(rows)) * every * model.dt
-    q = np.moveaxis(q, 0, -1)  # (n_cases, n_modes, n)
-    qd = np.moveaxis(qd, 0, -1)
-    case = np.moveaxis(case, 0, -1)  # (n_cases, 12, n)
+    q, qd, case = np.moveaxis(q, 0, -1), np.moveaxis(qd, 0, -1), np.moveaxis(case, 0, -1)
     h = model.host
     mass, om = h["modal_mass"][:, :, None], h["modal_omega"][:, :, None]
     energy = {name: case[:, k] for k, name in enumerate(ENERGY_NAMES) if not name.endswith("impulse")}
     energy.update(beam_kinetic=0.5 * np.sum(mass * qd**2, axis=1), beam_strain=0.5 * np.sum(mass * om**2 * q**2, axis=1),
                   particle_kinetic=case[:, 8], particle_potential=case[:, 9], contact_elastic=case[:, 10])
+    return q, qd, case, energy
+
+
+def _flush(writer, model, buf, rows, done, every, psi_s):
+    t = (done + np.arange(rows)) * every * model.dt
+    q, qd, case, energy = block_ledger(model, *buf.numpy(rows))
     cols = {"modal_q": q, "modal_qd": qd, "sensor_displacement": np.einsum("sm,cmn->csn", psi_s, q),
             "sensor_velocity": np.einsum("sm,cmn->csn", psi_s, qd), "drive_impulse": case[:, 6]}
     writer.append(t, cols, energy, {"force_z": case[:, 11], "moment_x": case[:, 12], "impulse_z": case[:, 7]})

@@ -173,7 +173,7 @@ class RecordBuffer:
         solver.sample(state, self, row)
 
     def numpy(self, n: int):
-        """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, 12)."""
+        """The first ``n`` rows as NumPy: q, qd (n, n_cases, n_modes), case (n, n_cases, SAMPLE_COLUMNS)."""
         return self.q.numpy()[:n], self.qd.numpy()[:n], self.case.numpy()[:n]
 
 
