@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|micro|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -106,6 +106,14 @@ for what in "${@:-all}"; do
     cudaclose 70
     T=${T1:-80} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
       --variants 8:float64:1:items,8:float64:1:owner ;;
+  esac
+  case $what in
+  nano)
+    # micro with the timing first, for a lease of ~2.5 min: both layouts for one case (each line with its
+    # ledger closure), then the interval's close and the riding sample on CUDA
+    T=${T1:-60} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,8:float64:1:items
+    cudaclose 60 ;;
   esac
   case $what in
   first)
