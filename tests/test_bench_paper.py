@@ -1,0 +1,53 @@
+"""The benchmark's own check: every timing of ``benchmarks/bench_paper.py`` carries the energy-ledger closure of
+the part it timed, so that a GPU figure of a kernel that lost its physics cannot pass for a speed-up."""
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def _bench_module():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_paper.py"
+    spec = importlib.util.spec_from_file_location("bench_paper", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("coupling", ["stage", "subcycle"])
+def test_a_timing_reports_the_closure_of_its_timed_ledger(device, coupling):
+    """The paper's 80 cells with 6 balls each, driven 1 ms before 0.4 ms are timed: the closure counts the
+    ledger's integrals from the timed part's first row (the drive and the dissipation before it are not in the
+    stored energies' change), so it stays under the run's limit; counted from the record's start instead, the
+    first row alone would carry all the work done before it."""
+    from warpdamp.api import ENERGY_CLOSURE_LIMIT
+
+    r = _bench_module().bench(device, 6, 1, 0.0004, settle=0.002, pre_drive=0.001, coupling=coupling,
+                              block_rows=10)
+    c = r["energy_closure"]
+    assert c is not None and np.isfinite(c)
+    assert 0.0 < c < ENERGY_CLOSURE_LIMIT
+
+
+def test_the_timed_closure_flags_a_ledger_that_does_not_close():
+    """``_timed_closure`` on synthetic recorder rows: a case whose drive work all goes into stored beam energy
+    closes; with 5 % more work put in than stored it reads 0.05 / 1.05, whatever the integrals held before the
+    timed part (an offset of the cumulative columns)."""
+    from types import SimpleNamespace
+
+    from warpdamp.types import ENERGY_NAMES
+
+    n, modes = 50, 1
+    t = np.linspace(0.0, 1.0, n)
+    qd = np.sqrt(2.0 * t)[:, None, None] * np.ones((n, 1, modes))  # beam kinetic energy = t (unit modal mass)
+    q = np.zeros((n, 1, modes))
+    model = SimpleNamespace(host={"modal_mass": np.ones((1, modes)), "modal_omega": np.ones((1, modes)),
+                                  "case_kind": np.zeros(1, dtype=np.int32)}, moment_feedback=True)
+    bench = _bench_module()
+    for lost, offset in ((0.0, 0.0), (0.05, 0.0), (0.05, 7.0)):
+        case = np.zeros((n, 1, 13))
+        case[:, 0, ENERGY_NAMES.index("drive_work")] = offset + t * (1.0 + lost)
+        c = bench._timed_closure(model, [(q[:25], qd[:25], case[:25]), (q[25:], qd[25:], case[25:])])
+        assert c == pytest.approx(lost / (1.0 + lost), abs=1e-12)
