@@ -127,12 +127,13 @@ def _timed_closure(model, blocks):
     physics; None where the installed package predates ``block_ledger`` (gpu_run.sh times older packages)."""
     try:
         from warpdamp.api import block_ledger, energy_closure
+        from warpdamp.types import ENERGY_NAMES
     except ImportError:
         return None
     cat = [np.concatenate(a, axis=0) for a in zip(*blocks)]
     energy = block_ledger(model, *cat)[3]
-    stored = ("beam_kinetic", "beam_strain", "particle_kinetic", "particle_potential", "contact_elastic")
-    energy = {k: v if k in stored else v - v[:, :1] for k, v in energy.items()}
+    # the integrals (ENERGY_NAMES) from the timed part's first row; the stored energies are taken as they are
+    energy = {k: v - v[:, :1] if k in ENERGY_NAMES else v for k, v in energy.items()}
     closure = energy_closure(energy, model.host["case_kind"], model.moment_feedback)
     return float(np.nanmax(closure)) if np.any(np.isfinite(closure)) else None
 

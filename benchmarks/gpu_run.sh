@@ -47,6 +47,9 @@ cudaclose() {
   timeout "$1" python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
     "$repo/tests/test_subcycle.py" ${3:-} -k "close_of_cases or riding${2:-}" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_close.txt"
 }
+# the short targets' timing (micro, nano): VARIANTS on a bed after a 20 ms settle and 20 ms of drive, 20 ms timed
+#   onecase VARIANTS
+onecase() { bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 --variants "$1"; }
 # the ad73888 baseline (before the one-launch interval and sample), one case, where staged
 base_ad73888() {
   if [ -d /tmp/wdb_b_ad73888 ]; then
@@ -104,15 +107,13 @@ for what in "${@:-all}"; do
     # the least for a lease of ~2 min: the interval's close and the riding sample on CUDA, then this commit's two
     # layouts for one case (a shorter settle and drive than the other targets: compare within the call only)
     cudaclose 70
-    T=${T1:-80} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
-      --variants 8:float64:1:items,8:float64:1:owner ;;
+    T=${T1:-80} onecase 8:float64:1:items,8:float64:1:owner ;;
   esac
   case $what in
   nano)
     # micro with the timing first, for a lease of ~2.5 min: both layouts for one case (each line with its
     # ledger closure), then the interval's close and the riding sample on CUDA
-    T=${T1:-60} bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 \
-      --variants 8:float64:1:owner,8:float64:1:items
+    T=${T1:-60} onecase 8:float64:1:owner,8:float64:1:items
     cudaclose 60 ;;
   esac
   case $what in

@@ -637,8 +637,9 @@ def _check_block(writer, solver, window):
 
 
 def block_ledger(model, q, qd, case):
-    """A block of recorder rows (``RecordBuffer.numpy``: q, qd (n, n_cases, n_modes), case (n, n_cases, 13)) as
-    the record stores it: q, qd (n_cases, n_modes, n), case (n_cases, 13, n), and the energy ledger [J] keyed as
+    """A block of recorder rows (``RecordBuffer.numpy``: q, qd (n, n_cases, n_modes), case (n, n_cases,
+    SAMPLE_COLUMNS)) as the record stores it: q, qd (n_cases, n_modes, n), case (n_cases, SAMPLE_COLUMNS, n), and
+    the energy ledger [J] keyed as
     ``/energy`` (each (n_cases, n)), the beam's energies from the modal state."""
     from .types import ENERGY_NAMES
 
