@@ -37,6 +37,7 @@ def test_the_timed_closure_flags_a_ledger_that_does_not_close():
     timed part (an offset of the cumulative columns)."""
     from types import SimpleNamespace
 
+    from warpdamp.kernels.record import SAMPLE_COLUMNS
     from warpdamp.types import ENERGY_NAMES
 
     n, modes = 50, 1
@@ -47,7 +48,7 @@ def test_the_timed_closure_flags_a_ledger_that_does_not_close():
                                   "case_kind": np.zeros(1, dtype=np.int32)}, moment_feedback=True)
     bench = _bench_module()
     for lost, offset in ((0.0, 0.0), (0.05, 0.0), (0.05, 7.0)):
-        case = np.zeros((n, 1, 13))
+        case = np.zeros((n, 1, SAMPLE_COLUMNS))
         case[:, 0, ENERGY_NAMES.index("drive_work")] = offset + t * (1.0 + lost)
         c = bench._timed_closure(model, [(q[:25], qd[:25], case[:25]), (q[25:], qd[25:], case[25:])])
         assert c == pytest.approx(lost / (1.0 + lost), abs=1e-12)
