@@ -24,7 +24,8 @@ import numpy as np
 def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = True, record_rate: float = 50000.0,
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
-          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None):
+          pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None,
+          profiler_window: bool = False):
     import warp as wp
 
     import warpdamp
@@ -74,6 +75,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     if phase_clocks:
         solver.clock.zero_()
     prof = _kernel_trace(trace)
+    if profiler_window:
+        _cuda_profiler(True)
     t0 = time.perf_counter()
     block_ends, fold = [], None
     for k in range(n_blocks):
@@ -87,6 +90,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         t0 += time.perf_counter() - t_fold
     wp.synchronize_device(device)
     wall = time.perf_counter() - t0
+    if profiler_window:
+        _cuda_profiler(False)
     if prof is not None:
         prof.__exit__(None, None, None)
         prof.export_chrome_trace(trace)
@@ -170,6 +175,17 @@ def _fold_result(fold):
     return float(np.nanmax(closure)) if not np.all(np.isnan(closure)) else None
 
 
+def _cuda_profiler(on: bool):
+    """cuProfilerStart / cuProfilerStop of the CUDA driver (``--profiler-window``): an external profiler started
+    with ``--profile-from-start off`` (Nsight Compute, Nsight Systems) then sees the timed part alone."""
+    import ctypes
+
+    lib = ctypes.CDLL("libcuda.so.1")
+    rc = lib.cuProfilerStart() if on else lib.cuProfilerStop()
+    if rc != 0:
+        raise RuntimeError(f"cuProfiler{'Start' if on else 'Stop'} returned CUresult {rc}")
+
+
 def _kernel_trace(path):
     """A started PyTorch profiler of the process's CUDA kernels (CUPTI: Warp's kernels, graph nodes included)
     when ``path`` is given, else None. PyTorch is needed only for this benchmark option."""
@@ -226,6 +242,9 @@ def main(argv=None):
     p.add_argument("--record-rate", type=float, default=50000.0, help="recorder samples per second [Hz]")
     p.add_argument("--trace", help="write a chrome trace of the timed part's CUDA kernels here (needs PyTorch) "
                    "and print the device time per kernel")
+    p.add_argument("--profiler-window", action="store_true",
+                   help="call cuProfilerStart / cuProfilerStop around the timed part (for ncu or nsys started with "
+                        "--profile-from-start off)")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
@@ -233,6 +252,8 @@ def main(argv=None):
                    "(e.g. 8:float64:1,4:float32:16:owner,1:float64:16:owner:10); --cases, --lanes, "
                    "--contact-precision and --layout are then ignored, and --min-blocks where MINBLOCKS is given")
     a = p.parse_args(argv)
+    if a.profiler_window and not a.device.startswith("cuda"):
+        p.error("--profiler-window needs a CUDA device")
     if a.variants:
         for v in a.variants.split(","):
             lanes, prec, cases, *rest = v.split(":")
@@ -242,13 +263,15 @@ def main(argv=None):
                              min_blocks=int(rest[1]) if len(rest) > 1 else a.min_blocks,
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
-                             layout=rest[0] if rest and rest[0] else None))
+                             layout=rest[0] if rest and rest[0] else None,
+                             profiler_window=a.profiler_window))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
-              phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout)
+              phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout,
+              profiler_window=a.profiler_window)
     _report(a, r)
     return 0
 

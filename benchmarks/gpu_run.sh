@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|recheck|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -282,6 +282,27 @@ for layout in ('owner', 'items'):
     elif [ "$what" = ncu2 ]; then
       echo "no ncu here"
     fi
+  esac
+  case $what in
+  prof)
+    # Nsight Compute on one particle launch of the timed part of a driven record (the bench's cuProfilerStart
+    # window), owner layout: issue slots, warp stalls, and the stall samples per SASS line (~2 min)
+    NCU=$(command -v ncu || ls /usr/local/cuda*/bin/ncu /opt/nvidia/nsight-compute/*/ncu 2>/dev/null | head -1)
+    if [ -n "$NCU" ]; then
+      timeout 200 "$NCU" --profile-from-start off --kernel-name regex:subcycle_particles --launch-skip 30 \
+        --launch-count 1 --section SpeedOfLight --section SchedulerStats --section WarpStateStats \
+        --section InstructionStats --section LaunchStats --section Occupancy --section ComputeWorkloadAnalysis \
+        --section SourceCounters --import-source yes -f -o "$OUT/ncu_owner" python3 "$B" --device cuda:0 \
+        --balls 28 --settle 0.05 --pre-drive 0.01 --sim-time 0.004 --subcycle-steps 10 \
+        --variants 8:float64:1:owner --profiler-window > "$OUT/ncu_run_owner.txt" 2>&1
+      "$NCU" --import "$OUT/ncu_owner.ncu-rep" --page details > "$OUT/ncu_details_owner.txt" 2>&1
+      "$NCU" --import "$OUT/ncu_owner.ncu-rep" --page source --csv --print-source sass > "$OUT/ncu_sass_owner.csv" 2>&1
+      grep -i -e "issue\|stall\|warp cycles\|eligible\|executed ipc\|duration\|registers\|achieved\|instructions" \
+        "$OUT/ncu_details_owner.txt" | head -50
+      tail -3 "$OUT/ncu_run_owner.txt"
+    else
+      echo "no ncu here"
+    fi ;;
   esac
   case $what in
   ncu)
