@@ -259,8 +259,11 @@ for layout in ('owner', 'items'):
   case $what in
   nsub)
     # the coupling interval's fixed cost: one case at 10, 20 and 40 particle steps per beam update
+    # (40 steps with samples at 25 kHz: a sample's steps are a whole number of intervals; ~1.5 min)
     for n in 10 20 40; do
-      T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps $n --variants 8:float64:1
+      rate=50000; [ $n -gt 20 ] && rate=25000
+      T=60 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps $n --record-rate $rate \
+        --variants 8:float64:1:owner
     done ;;
   esac
   case $what in
