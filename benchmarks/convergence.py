@@ -27,13 +27,13 @@ import time
 import numpy as np
 
 
-def record(device, coupling, n_sub, duration, settle, balls, seeds, path):
+def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_start=1):
     import warpdamp
 
-    sweep = {"run.seed": list(range(1, seeds + 1))} if seeds > 1 else {}
+    sweep = {"run.seed": list(range(seed_start, seed_start + seeds))} if seeds > 1 else {}
     cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
                                 "run": {"device": device, "duration": duration, "settle_time": settle,
-                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": 1}})
+                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": seed_start}})
     t0 = time.perf_counter()
     res = warpdamp.run(cfg, path, progress=False)
     return time.perf_counter() - t0, res.summary
@@ -76,6 +76,12 @@ def main(argv=None):
     p.add_argument("--balls", type=int, default=18)
     p.add_argument("--steps", default="5,10,20", help="subcycle steps to compare")
     p.add_argument("--seeds", type=int, default=1, help="fill/drive seeds, one batch case each, in every scheme")
+    p.add_argument("--seed-start", type=int, default=1,
+                   help="first fill/drive seed (seeds SEED_START .. SEED_START + SEEDS - 1: studies of several calls "
+                        "combine their convergence.json files with --combine)")
+    p.add_argument("--combine", nargs="+", metavar="JSON",
+                   help="print the table of several convergence.json files of the same schemes and bands, their seeds "
+                        "pooled (no records are made)")
     p.add_argument("--fmax", type=float, default=1000.0, help="highest mode frequency read [Hz]")
     p.add_argument("--out", default="convergence")
     p.add_argument("--drop-h5", action="store_true", help="delete each record's HDF5 file once it is read")
@@ -84,6 +90,8 @@ def main(argv=None):
                         "(which tests/test_subcycle.py ties to the per-stage one within 1e-4; several times cheaper "
                         "on the GPU, for long records)")
     a = p.parse_args(argv)
+    if a.combine:
+        return combine(a.combine)
     os.makedirs(a.out, exist_ok=True)
     ref_run = ("stage", 1) if a.reference == "stage" else ("subcycle", 1)
     runs = [ref_run] + [("subcycle", int(n)) for n in a.steps.split(",") if n and ("subcycle", int(n)) != ref_run]
@@ -91,7 +99,7 @@ def main(argv=None):
     for coupling, n in runs:
         name = f"{coupling}{n if coupling == 'subcycle' else ''}_seeds{a.seeds}"
         path = os.path.join(a.out, name + ".h5")
-        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path)
+        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path, a.seed_start)
         bands, rows = modes(path, a.block, bands, a.fmax)
         if a.drop_h5:
             os.remove(path)
@@ -102,16 +110,57 @@ def main(argv=None):
         table.append({"run": name, "wall_s": wall, "record_wall_s": summary.get("record_wall_s"),
                       "modes_per_seed": rows.tolist(), "rel_mean": mean.tolist(), "rel_se": se.tolist()})
         print(f"{name:18s} record {summary.get('record_wall_s', float('nan')):8.1f} s wall", flush=True)
-        for k in range(rows.shape[1]):
-            f, pk, z = rows[:, k].mean(axis=0)
-            d, e = mean[k], se[k]
-            print(f"  mode {k + 1}: f {f:8.2f} Hz ({d[0]:+.2%} +- {e[0]:.2%})  peak {pk:8.3f} ({d[1]:+.2%} +- {e[1]:.2%})"
-                  f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})", flush=True)
-    print("scatter of one reference record over the seeds (relative standard deviation): " +
-          "  ".join(f"m{k + 1}: f {s[0]:.2%} peak {s[1]:.2%} zeta {s[2]:.2%}" for k, s in enumerate(spread)))
+        _print_modes(rows, mean, se)
+    _print_scatter(spread)
     with open(os.path.join(a.out, "convergence.json"), "w") as f:
         json.dump({"args": vars(a), "bands": [list(b) for b in bands], "runs": table,
                    "reference_scatter": spread.tolist()}, f, indent=1)
+    return 0
+
+
+def _print_modes(rows, mean, se):
+    for k in range(rows.shape[1]):
+        f, pk, z = rows[:, k].mean(axis=0)
+        d, e = mean[k], se[k]
+        print(f"  mode {k + 1}: f {f:8.2f} Hz ({d[0]:+.2%} +- {e[0]:.2%})  peak {pk:8.3f} ({d[1]:+.2%} +- {e[1]:.2%})"
+              f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})", flush=True)
+
+
+def _print_scatter(spread):
+    print("scatter of one reference record over the seeds (relative standard deviation): " +
+          "  ".join(f"m{k + 1}: f {s[0]:.2%} peak {s[1]:.2%} zeta {s[2]:.2%}" for k, s in enumerate(spread)))
+
+
+def combine(paths):
+    """The study's table over the seeds of several ``convergence.json`` files (``--seed-start`` calls of the same
+    schemes, duration, block and bands): each scheme's rows of all files stacked, paired with the reference's of
+    the same file (its first run)."""
+    studies = []
+    for path in paths:
+        with open(path) as f:
+            studies.append(json.load(f))
+    first = studies[0]
+    names = [r["run"].split("_seeds")[0] for r in first["runs"]]
+    for s in studies[1:]:
+        if [r["run"].split("_seeds")[0] for r in s["runs"]] != names or s["bands"] != first["bands"]:
+            raise SystemExit(f"combine: the studies differ in their schemes or bands ({paths})")
+        for key in ("duration", "block", "balls", "reference"):
+            if s["args"][key] != first["args"][key]:
+                raise SystemExit(f"combine: the studies differ in {key}: {s['args'][key]} / {first['args'][key]}")
+    seeds = [(s["args"].get("seed_start", 1), s["args"]["seeds"]) for s in studies]
+    starts = sorted(seeds)
+    for (a0, n0), (a1, _) in zip(starts, starts[1:]):
+        if a1 < a0 + n0:
+            raise SystemExit(f"combine: the studies' seeds overlap: {seeds}")
+    ref = np.concatenate([np.asarray(s["runs"][0]["modes_per_seed"]) for s in studies])
+    print(f"{len(studies)} studies, {ref.shape[0]} seeds ({', '.join(f'{a}..{a + n - 1}' for a, n in seeds)}), "
+          f"{first['args']['duration']} s records, {first['args']['block']} s blocks")
+    for j, name in enumerate(names):
+        rows = np.concatenate([np.asarray(s["runs"][j]["modes_per_seed"]) for s in studies])
+        mean, se = paired(rows, ref)
+        print(name)
+        _print_modes(rows, mean, se)
+    _print_scatter(ref.std(axis=0, ddof=1) / ref.mean(axis=0))
     return 0
 
 

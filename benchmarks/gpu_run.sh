@@ -327,8 +327,10 @@ for layout in ('owner', 'items'):
   converge)
     # the 8-seed study of long records against the 1-step subcycled reference (the per-stage reference batch
     # takes ~380 s per simulated second on an H100; REF=stage for it)
+    # (SEEDS seeds from SEED0; the JSON files of several calls pool with convergence.py --combine)
     timeout ${T:-580} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-3} --block 1 \
-      --steps 10 --seeds 8 --reference ${REF:-subcycle1} --drop-h5 --out "$OUT/convergence" 2>&1 \
+      --steps 10 --seeds ${SEEDS:-8} --seed-start ${SEED0:-1} --reference ${REF:-subcycle1} --drop-h5 \
+      --out "$OUT/convergence" 2>&1 \
       | grep -v -e '^Module' -e 'warning' | tail -30 | tee "$OUT/convergence.txt" ;;
   esac
 done

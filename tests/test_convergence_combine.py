@@ -1,0 +1,61 @@
+"""The convergence study's pooling of several calls (``benchmarks/convergence.py --combine``): a licence that needs
+more seeds than one GPU call records is the seeds of several calls, paired with the reference of their own call."""
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def _module():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "convergence.py"
+    spec = importlib.util.spec_from_file_location("convergence", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _study(path, start, ref, sub):
+    d = {"args": {"duration": 3.0, "block": 1.0, "balls": 18, "reference": "subcycle1", "seeds": len(ref),
+                  "seed_start": start},
+         "bands": [[30.0, 60.0], [200.0, 320.0]],
+         "runs": [{"run": f"subcycle1_seeds{len(ref)}", "modes_per_seed": ref.tolist()},
+                  {"run": f"subcycle10_seeds{len(ref)}", "modes_per_seed": sub.tolist()}]}
+    path.write_text(json.dumps(d))
+    return str(path)
+
+
+def test_pooled_seeds_give_the_paired_statistics_of_all_of_them(tmp_path, capsys):
+    """Two studies of 5 and 3 seeds, whose subcycled rows are the reference's times known factors: the pooled mean
+    and standard error are those of the 8 relative differences (by NumPy here), not of either study."""
+    rng = np.random.default_rng(3)
+    ref_a = rng.uniform(0.5, 2.0, (5, 2, 3))
+    ref_b = rng.uniform(0.5, 2.0, (3, 2, 3))
+    fac = 1.0 + rng.normal(0.004, 0.01, (8, 2, 3))
+    a = _study(tmp_path / "a.json", 1, ref_a, ref_a * fac[:5])
+    b = _study(tmp_path / "b.json", 6, ref_b, ref_b * fac[5:])
+    assert _module().main(["--combine", a, b]) == 0
+    out = capsys.readouterr().out
+    assert "2 studies, 8 seeds (1..5, 6..8)" in out
+    rel = fac - 1.0
+    mean, se = rel.mean(axis=0), rel.std(axis=0, ddof=1) / np.sqrt(8)
+    sub_lines = out.split("subcycle10")[1].splitlines()
+    line = [ln for ln in sub_lines if "mode 2:" in ln][0]
+    assert "zeta" in line and f"({mean[1, 2]:+.2%} +- {se[1, 2]:.2%})" in line
+    assert f"({mean[1, 0]:+.2%} +- {se[1, 0]:.2%})" in line
+
+
+def test_overlapping_seeds_or_other_schemes_are_refused(tmp_path):
+    ref = np.ones((4, 2, 3))
+    a = _study(tmp_path / "a.json", 1, ref, ref)
+    b = _study(tmp_path / "b.json", 3, ref, ref)
+    with pytest.raises(SystemExit, match="overlap"):
+        _module().main(["--combine", a, b])
+    d = json.loads(Path(b).read_text())
+    d["args"]["seed_start"] = 5
+    d["args"]["duration"] = 4.0
+    Path(b).write_text(json.dumps(d))
+    with pytest.raises(SystemExit, match="duration"):
+        _module().main(["--combine", a, b])
