@@ -111,10 +111,11 @@ def main(argv=None):
                       "modes_per_seed": rows.tolist(), "rel_mean": mean.tolist(), "rel_se": se.tolist()})
         print(f"{name:18s} record {summary.get('record_wall_s', float('nan')):8.1f} s wall", flush=True)
         _print_modes(rows, mean, se)
+        # after every scheme, so that a call that runs out of time keeps the records it made
+        with open(os.path.join(a.out, "convergence.json"), "w") as f:
+            json.dump({"args": vars(a), "bands": [list(b) for b in bands], "runs": table,
+                       "reference_scatter": spread.tolist()}, f, indent=1)
     _print_scatter(spread)
-    with open(os.path.join(a.out, "convergence.json"), "w") as f:
-        json.dump({"args": vars(a), "bands": [list(b) for b in bands], "runs": table,
-                   "reference_scatter": spread.tolist()}, f, indent=1)
     return 0
 
 
