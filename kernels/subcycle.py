@@ -383,6 +383,30 @@ def _no_integrals():
 
 
 @wp.func
+def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64,
+                mi: wp.float64, plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64], w: wp.float64,
+                cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64, kpp: wp.float64, a_pp: wp.float64,
+                mu_pp: wp.float64, kpw: wp.float64, a_pw: wp.float64, mu_pw: wp.float64, hw_pair: wp.float64):
+    """The kinematics of candidate ``k`` of a particle (state ``pi, vi, wi``, radius ``ri``, mass ``mi``; cell mates
+    ``0 .. count - 1`` from shared state buffer ``rd``, then the planes) and the constants of its contact law, for the
+    one law of both kinds: ``(touch, normal, overlap, v_rel, ka, kb, m_eff, arm_i, arm_j, arm, kn_factor, alpha, mu,
+    share)``, ``arm`` the contact point from the cell centre (planes), ``share`` the particle's share of the contact's
+    energy (``hw_pair`` for a cell mate, 1 for a plane). Each kind returns from its own branch, so that the two
+    kinds' values meet without a select per value."""
+    if k < count:
+        bk = k * _STRIDE
+        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
+            pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), _sh(bk + 36),
+            _sh(bk + 37))
+        zero = wp.float64(0.0)
+        return touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, wp.vec3d(zero, zero, zero), kpp, a_pp, mu_pp, hw_pair
+    kp = k - count
+    touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w, cs,
+                                                                sn, wd, thd)
+    return touch, nrm, delta, v_rel, ri, ri, mi, arm_i, wp.float64(0.0), arm, kpw, a_pw, mu_pw, wp.float64(1.0)
+
+
+@wp.func
 def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
              h6: wp.float64, dt: wp.float64, gravity: wp.vec3d, v_lim: wp.float64, flag_out: wp.array[wp.int32]):
     """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
@@ -1016,41 +1040,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                     if wp.static(unified):
                                         # a warp's lanes hold cell mates and planes alike: only the kinematics
                                         # of the contact branch, its law runs once for both kinds
-                                        touch = wp.int32(0)
-                                        nrm = zv
-                                        delta = zero
-                                        v_rel = zv
-                                        ka = zero
-                                        kb = zero
-                                        m_eff = zero
-                                        arm_i = zero
-                                        arm_j = zero
-                                        arm = zv
-                                        kf = zero
-                                        al = zero
-                                        mu = zero
-                                        hw = wp.float64(1.0)  # the particle's share of the contact's energy
-                                        if k < count:
-                                            bk = k * _STRIDE
-                                            geo = contact.pair_geometry(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
-                                                                        _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6),
-                                                                        _sh(bk + 36), _sh(bk + 37))
-                                            touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = geo
-                                            kf = kpp
-                                            al = a_pp
-                                            mu = mu_pp
-                                            if wp.static(not serial):
-                                                hw = half
-                                        else:
-                                            kp = k - count
-                                            touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(
-                                                pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w, cs, sn, wd, thd)
-                                            ka = ri
-                                            kb = ri
-                                            m_eff = mi
-                                            kf = kpw
-                                            al = a_pw
-                                            mu = mu_pw
+                                        hw_pair = half
+                                        if wp.static(serial):
+                                            hw_pair = wp.float64(1.0)
+                                        kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal, plane_offset,
+                                                          w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
+                                                          hw_pair)
+                                        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, arm, kf, al, mu, hw = kin
                                         if touch != 0:
                                             fc, fe, fn, f_fr, v_t, dd = contact.contact_response(
                                                 nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, friction_rate)
