@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|short|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -285,6 +285,27 @@ for layout in ('owner', 'items'):
     elif [ "$what" = ncu2 ]; then
       echo "no ncu here"
     fi
+  esac
+  case $what in
+  short)
+    # for a lease of ~4 min: one case in the owner layout by this commit and by the staged b_22bd882 (before the
+    # kinematics function), each line with its ledger closure (the fixed sign), then a 0.5 s warpdamp.run record
+    # (the two-buffer loop on CUDA: its closure and wall), then the CUDA ledger tests
+    T=${T1:-75} onecase 8:float64:1:owner
+    if [ -d /tmp/wdb_b_22bd882 ]; then
+      echo "baseline b_22bd882:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_b_22bd882 T=60 onecase 8:float64:1:owner
+    fi
+    timeout 70 python3 -c "
+import warpdamp
+r = warpdamp.run({'particles': {'per_cell': 28}, 'run': {'device': 'cuda:0', 'duration': 0.5, 'settle_time': 0.05,
+                  'coupling': 'subcycle'}}, '/tmp/short.h5', progress=False)
+s = r.summary
+print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall', round(s['record_wall_s'], 2),
+      's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 2))
+" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ ' | tee -a "$OUT/bench.txt"
+    timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_ledger.py" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_ledger.txt" ;;
   esac
   case $what in
   prof)
