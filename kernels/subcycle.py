@@ -463,6 +463,7 @@ def _cell_predictor(
     c: wp.int32,
     case: wp.int32,
     local: wp.int32,
+    moving: wp.int32,
     cell_psi: wp.array2d[wp.float64],
     cell_dpsi: wp.array2d[wp.float64],
     modal_q: wp.array2d[wp.float64],
@@ -471,7 +472,12 @@ def _cell_predictor(
 ):
     """Cell ``c``'s heave and tilt and their first two rates from the modal state of its case, by the block's
     threads over the modes and one block reduction (the 13 modes of the paper's beam in one round of loads):
-    ``(w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2], in every thread."""
+    ``(w, w_d, w_dd, theta, theta_d, theta_dd)`` [m, m/s, m/s^2, rad, rad/s, rad/s^2], in every thread; all zero
+    where ``moving`` is 0 (the same for every thread of the block: a cell held at rest, or a case block), returned
+    from their own branch so that the stages hold no select of them."""
+    if moving == 0:
+        zero = wp.float64(0.0)
+        return zero, zero, zero, zero, zero, zero
     part = _interval_vec()  # the kernel's reduction vector (a 6-vector would take its own tile scratch)
     for m in range(local, modal_q.shape[1], wp.block_dim()):
         q = modal_q[case, m]
@@ -828,15 +834,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             mu_pp = case_contact[case, 4]
             mu_pw = case_contact[case, 5]
             zero = wp.float64(0.0)
-            cw = zero
-            cwd = zero
-            cwdd = zero
-            cth = zero
-            cthd = zero
-            cthdd = zero
+            moving = wp.int32(0)
             if at_rest == 0 and c < n_cells:
-                cw, cwd, cwdd, cth, cthd, cthdd = _cell_predictor(c, case, local, cell_psi, cell_dpsi, modal_q,
-                                                                  modal_qd, modal_qdd)
+                moving = wp.int32(1)
+            cw, cwd, cwdd, cth, cthd, cthdd = _cell_predictor(c, case, local, moving, cell_psi, cell_dpsi, modal_q,
+                                                              modal_qd, modal_qdd)
             zv = wp.vec3d(zero, zero, zero)
             half = wp.float64(0.5)
             h6 = dt / wp.float64(6.0)
