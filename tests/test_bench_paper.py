@@ -1,19 +1,15 @@
 """The benchmark's own check: every timing of ``benchmarks/bench_paper.py`` carries the energy-ledger closure of
 the part it timed, so that a GPU figure of a kernel that lost its physics cannot pass for a speed-up."""
 
-import importlib.util
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from paths import benchmark_module
+
 
 def _bench_module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_paper.py"
-    spec = importlib.util.spec_from_file_location("bench_paper", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return benchmark_module("bench_paper")
 
 
 @pytest.mark.parametrize("coupling", ["stage", "subcycle"])

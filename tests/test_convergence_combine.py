@@ -1,20 +1,17 @@
 """The convergence study's pooling of several calls (``benchmarks/convergence.py --combine``): a licence that needs
 more seeds than one GPU call records is the seeds of several calls, paired with the reference of their own call."""
 
-import importlib.util
 import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from paths import benchmark_module
+
 
 def _module():
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "convergence.py"
-    spec = importlib.util.spec_from_file_location("convergence", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return benchmark_module("convergence")
 
 
 def _study(path, start, ref, sub):
