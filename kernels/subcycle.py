@@ -399,10 +399,11 @@ def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp
             pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), _sh(bk + 36),
             _sh(bk + 37))
         zero = wp.float64(0.0)
-        return touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, wp.vec3d(zero, zero, zero), kpp, a_pp, mu_pp, hw_pair
+        no_arm = wp.vec3d(zero, zero, zero)
+        return touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, no_arm, kpp, a_pp, mu_pp, hw_pair
     kp = k - count
-    touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w, cs,
-                                                                sn, wd, thd)
+    touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w,
+                                                                cs, sn, wd, thd)
     return touch, nrm, delta, v_rel, ri, ri, mi, arm_i, wp.float64(0.0), arm, kpw, a_pw, mu_pw, wp.float64(1.0)
 
 
