@@ -8,8 +8,8 @@ and damping, Table 5 bare-beam peaks at 1Z) and, for the CLI outputs, H1 recompu
 Settings chosen to keep the file fast on 2 CPU cores (measured, see each test):
 
 * The bare beam takes the exact linear path, but its cost is set by ``exp_integrals`` evaluated on every
-  record sample for every mode (``warpdamp/linear.py`` ``modal_response(..., t_out=...)``) plus (then gzip)
-  writing of the record: 41 s at the default 50 kHz record rate with the 13 modes below 6 kHz take
+  record sample for every mode (``warpdamp/linear.py`` ``modal_response(..., t_out=...)``) plus writing the
+  record (gzip-compressed when this was measured): 41 s at the default 50 kHz record rate with the 13 modes below 6 kHz take
   ~100 s per run. Here: ``run.record_rate = 10 kHz`` (still above twice the 5 kHz drive band, so the
   acquisition's anti-alias/resampling works as designed), ``drive.generation_rate = 10 kHz`` (the drive
   band 5-5000 Hz is still <= its Nyquist) and ``beam.max_frequency = 2.6 kHz`` (the 6 modes that lie in

@@ -268,8 +268,9 @@ class SolverSubcycle:
             balls at 10 steps per interval
         min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
             means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
-            many as 128 registers per thread allow in the item layout and 200 in the owner layout (5 blocks of
-            64 threads: the best of the three 16-case packings measured on an H200).
+            320 // (block size) in the owner layout (5 blocks of 64 threads: the best of the three 16-case
+            packings measured on an H200; the compiler holds that launch bound to 168 registers per thread, with
+            spills, see benchmarks/RESULTS.md) and 512 // (block size) in the item layout (128 registers).
         contact_precision: "float64" (default) or "float32" for the contact law (overlaps, gaps and
             relative velocities stay float64; benchmarks/RESULTS.md gives the measured agreement)
         phase_clocks: profiling build of the particle kernel that sums each cell's cycles per phase into
@@ -330,7 +331,7 @@ class SolverSubcycle:
         self.max_threads = next(b for b in (32, 64, 128, 256, 512) if b >= self.block_dim)
         if min_blocks is None:
             sms = model.device.sm_count if cuda else 0
-            per_sm = 512 if layout == "items" else 320  # threads resident per SM: 128 or ~200 registers each
+            per_sm = 512 if layout == "items" else 320  # threads resident per SM (owner: 168 registers each)
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, per_sm // self.max_threads)
         self.min_blocks = int(min_blocks)
         # one-thread blocks (the CPU) evaluate each pair once in the owner layout with the float64 law
