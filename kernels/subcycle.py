@@ -408,45 +408,44 @@ def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp
 
 
 @wp.func
-def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, f: wp.vec3d, tq: wp.vec3d, b: wp.float64,
-             h6: wp.float64, dt: wp.float64, gravity: wp.vec3d, v_lim: wp.float64, flag_out: wp.array[wp.int32]):
-    """RK4 stage ``s`` (weight ``b``) of the particle whose shared state starts at ``bp`` under the contact force
-    ``f`` [N] and torque ``tq`` [N m]: its next stage state into buffer ``wr`` (and, at the last stage, the new
-    base state, the RK4 sums cleared); adds 1 to ``flag_out[0]`` if the velocity written is above ``v_lim``
-    [m/s] (the contact lists' speed guard)."""
-    zero = wp.float64(0.0)
-    zv = wp.vec3d(zero, zero, zero)
-    dq = _sh_vec(bp + rd + 3)
-    dqd = f * _sh(bp + 39) + gravity
-    dw = tq * _sh(bp + 38)
-    aq = _sh_vec(bp + 27) + b * dq
-    aqd = _sh_vec(bp + 30) + b * dqd
-    aw = _sh_vec(bp + 33) + b * dw
-    v = zv
+def _rate(bp: wp.int32, rd: wp.int32, j: wp.int32, f: wp.vec3d, tq: wp.vec3d, gravity: wp.vec3d):
+    """The rate of part ``j`` of the particle state at ``bp`` at this stage (state buffer ``rd``): the velocity
+    (``j`` 0), the acceleration under the contact force ``f`` [N] and gravity (1), the angular acceleration under the
+    contact torque ``tq`` [N m] (2); each from its own branch."""
+    if j == 0:
+        return _sh_vec(bp + rd + 3)
+    if j == 1:
+        return f * _sh(bp + 39) + gravity
+    return tq * _sh(bp + 38)
+
+
+@wp.func
+def _advance(bp: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32, j: wp.int32, f: wp.vec3d, tq: wp.vec3d,
+             b: wp.float64, h6: wp.float64, dt: wp.float64, gravity: wp.vec3d, v_lim: wp.float64,
+             flag_out: wp.array[wp.int32]):
+    """RK4 stage ``s`` (weight ``b``) of part ``j`` (0 position, 1 velocity, 2 angular velocity) of the particle whose
+    shared state starts at ``bp``, under the contact force ``f`` [N] and torque ``tq`` [N m]: the part's next stage
+    value into buffer ``wr`` (and, at the last stage, its new base value, its RK4 sum cleared). The three parts read
+    and write disjoint shared values, so that a particle's lanes advance them at once. Part 1 adds 1 to
+    ``flag_out[0]`` if the velocity written is above ``v_lim`` [m/s] (the contact lists' speed guard)."""
+    off = 3 * j
+    d = _rate(bp, rd, j, f, tq, gravity)
+    a = _sh_vec(bp + 27 + off) + b * d
+    v = d
     if s < 3:
         cn = rk4_next_c(s) * dt
-        v = _sh_vec(bp + 21) + cn * dqd
-        _sh_set_vec(bp + wr, _sh_vec(bp + 18) + cn * dq)
-        _sh_set_vec(bp + wr + 3, v)
-        _sh_set_vec(bp + wr + 6, _sh_vec(bp + 24) + cn * dw)
-        _sh_set_vec(bp + 27, aq)
-        _sh_set_vec(bp + 30, aqd)
-        _sh_set_vec(bp + 33, aw)
+        v = _sh_vec(bp + 18 + off) + cn * d
+        _sh_set_vec(bp + wr + off, v)
+        _sh_set_vec(bp + 27 + off, a)
     else:
-        qn = _sh_vec(bp + 18) + h6 * aq
-        v = _sh_vec(bp + 21) + h6 * aqd
-        wn = _sh_vec(bp + 24) + h6 * aw
-        _sh_set_vec(bp + wr, qn)
-        _sh_set_vec(bp + wr + 3, v)
-        _sh_set_vec(bp + wr + 6, wn)
-        _sh_set_vec(bp + 18, qn)
-        _sh_set_vec(bp + 21, v)
-        _sh_set_vec(bp + 24, wn)
-        _sh_set_vec(bp + 27, zv)
-        _sh_set_vec(bp + 30, zv)
-        _sh_set_vec(bp + 33, zv)
-    if wp.dot(v, v) > v_lim * v_lim:
-        wp.atomic_add(flag_out, 0, 1)
+        zero = wp.float64(0.0)
+        v = _sh_vec(bp + 18 + off) + h6 * a
+        _sh_set_vec(bp + wr + off, v)
+        _sh_set_vec(bp + 18 + off, v)
+        _sh_set_vec(bp + 27 + off, wp.vec3d(zero, zero, zero))
+    if j == 1:
+        if wp.dot(v, v) > v_lim * v_lim:
+            wp.atomic_add(flag_out, 0, 1)
 
 
 @wp.func
@@ -1098,8 +1097,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         if last:
                                             i_u = i_u + u
                             f, tq = _group_sum_ft(f, tq, ln)
-                            if p < count and sub == 0 and not ev:
-                                _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
+                            if p < count and not ev:
+                                # the group's lanes advance the particle's position, velocity and spin at once
+                                for j in range(sub, 3, ln):
+                                    _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
@@ -1188,10 +1189,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             f = f + _item_vec(ib)
                                             tq = tq + _item_vec(ib + 3)
                             f, tq = _group_sum_ft(f, tq, ln)
-                            if p >= count or sub != 0:
+                            if p >= count:
                                 continue
-                            # RK4 stage of the particle
-                            _advance(p * _STRIDE, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
+                            # RK4 stage of the particle: its position, velocity and spin by the group's lanes at once
+                            for j in range(sub, 3, ln):
+                                _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
