@@ -375,6 +375,47 @@ def _wall_terms(i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.f
 
 
 @wp.func
+def _energy_add(last: wp.bool, i_u: wp.float64, hw: wp.float64, fe: wp.float64, delta: wp.float64):
+    """The interval's contact elastic energy ``i_u`` with this contact's share added at the interval's last stage
+    (``last``), else unchanged; each from its own branch (no select)."""
+    if last:
+        return i_u + (_TWO_FIFTHS * hw) * fe * delta
+    return i_u
+
+
+@wp.func
+def _reaction_add(wall: wp.bool, i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64,
+                  bh: wp.float64, fc: wp.vec3d, arm: wp.vec3d, wd: wp.float64, thd: wp.float64):
+    """The cell's reaction integrals with a plane contact's terms added (``wall``: the reaction ``-fc`` at the contact
+    point ``arm`` from the cell centre), unchanged for a pair; each from its own branch."""
+    if wall:
+        fz = -fc[2]
+        mx = -(arm[1] * fc[2] - arm[2] * fc[1])
+        return _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd, thd)
+    return i_fz, i_mx, i_pz, i_pm
+
+
+@wp.func
+def _add_contact(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d,
+                 kf: wp.float64, ka: wp.float64, kb: wp.float64, al: wp.float64, mu: wp.float64, m_eff: wp.float64,
+                 rate: wp.float64, arm_i: wp.float64, arm: wp.vec3d, hw: wp.float64, bh: wp.float64, wd: wp.float64,
+                 thd: wp.float64, f: wp.vec3d, tq: wp.vec3d, i_pn: wp.float64, i_pf: wp.float64, i_u: wp.float64,
+                 i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64):
+    """A candidate's contact (the kinematics and law constants of :func:`_kinematics`) added to the particle's force
+    ``f`` and torque ``tq`` and to the interval integrals (``INTERVAL_COLUMNS``; stage weight ``bh``, energy share
+    ``hw``): ``(f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc)`` with ``fc`` the contact force on the particle.
+    An open candidate returns them unchanged (``fc`` zero) from its own branch, so that the sums meet without a
+    select per value."""
+    if touch == 0:
+        zero = wp.float64(0.0)
+        return f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, wp.vec3d(zero, zero, zero)
+    fc, fe, fn, f_fr, v_t, dd = contact.contact_response(nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, rate)
+    r_fz, r_mx, r_pz, r_pm = _reaction_add(wall, i_fz, i_mx, i_pz, i_pm, bh, fc, arm, wd, thd)
+    return (f + fc, tq + wp.cross(arm_i * nrm, fc), i_pn + bh * (hw * (fn - fe) * dd),
+            i_pf + bh * (-hw * wp.dot(f_fr, v_t)), _energy_add(last, i_u, hw, fe, delta), r_fz, r_mx, r_pz, r_pm, fc)
+
+
+@wp.func
 def _no_integrals():
     """The interval integrals of a cell (``INTERVAL_COLUMNS``: F_z, M_x, normal and friction dissipation, contact
     energy, the powers of F_z and M_x on the cell) before any contact adds to them."""
@@ -1049,26 +1090,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                                           w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
                                                           hw_pair)
                                         touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, arm, kf, al, mu, hw = kin
-                                        if touch != 0:
-                                            fc, fe, fn, f_fr, v_t, dd = contact.contact_response(
-                                                nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, friction_rate)
-                                            f = f + fc
-                                            tq = tq + wp.cross(arm_i * nrm, fc)
-                                            if wp.static(serial):
-                                                if k < count:
-                                                    ik = k * _ITEM_STRIDE
-                                                    _item_set_vec(ik, _item_vec(ik) - fc)
-                                                    _item_set_vec(ik + 3, _item_vec(ik + 3) + wp.cross(arm_j * nrm, fc))
-                                            i_pn = i_pn + bh * (hw * (fn - fe) * dd)
-                                            i_pf = i_pf + bh * (-hw * wp.dot(f_fr, v_t))
-                                            if last:
-                                                i_u = i_u + (_TWO_FIFTHS * hw) * fe * delta
-                                            if k >= count:
-                                                # reaction on the cell: -fc at the contact point
-                                                fz = -fc[2]
-                                                mx = -(arm[1] * fc[2] - arm[2] * fc[1])
-                                                i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx,
-                                                                                     wd, thd)
+                                        # the law where the candidate touches (a plane's reaction on the cell: -fc at
+                                        # the contact point)
+                                        f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
+                                            touch, k >= count, last, nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff,
+                                            friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz,
+                                            i_mx, i_pz, i_pm)
+                                        if wp.static(serial):
+                                            if touch != 0 and k < count:
+                                                ik = k * _ITEM_STRIDE
+                                                _item_set_vec(ik, _item_vec(ik) - fc)
+                                                _item_set_vec(ik + 3, _item_vec(ik + 3) + wp.cross(arm_j * nrm, fc))
                                     elif k < count:
                                         bk = k * _STRIDE
                                         fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
