@@ -290,7 +290,8 @@ for layout in ('owner', 'items'):
   case $what in
   short)
     # for a lease of ~4 min: one case in the owner layout by this commit and by the staged b_22bd882 (before the
-    # kinematics function), each line with its ledger closure (the fixed sign), then a 0.5 s warpdamp.run record
+    # stage trims: the kinematics function, the predictor's zeros, the lanes' advance, _add_contact), each line with
+    # its ledger closure (the fixed sign), then a 0.5 s warpdamp.run record
     # (the two-buffer loop on CUDA: its closure and wall), then the CUDA ledger tests
     T=${T1:-75} onecase 8:float64:1:owner
     if [ -d /tmp/wdb_b_22bd882 ]; then
