@@ -130,7 +130,8 @@ for layout in ('owner', 'items'):
       --variants 8:float64:1:owner,8:float64:1:items
     T=${T1:-60} bench --balls 28 --cases 16 --coupling subcycle --settle 0.05 --pre-drive 0.02 --sim-time 0.005
     # one wave for 16 cases (1280 blocks of 64 threads in 132 SMs x 10), not yet measured; and 4 blocks per SM, whose
-    # 8 warps leave 2 per scheduler's register file: 254 registers and no spills, against 168 and a 280 B frame at 5
+    # 8 warps leave 2 per scheduler's register file: 220 registers and no spills, against 168 and a 136 B frame at 5
+    # (static, f35808f)
     T=${T1:-60} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
       --variants 2:float64:16:owner:10,2:float64:16:owner:4 ;;
   esac
