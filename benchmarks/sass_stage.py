@@ -3,7 +3,8 @@
 barriers around the stage's group sum (the ``SHFL.BFLY`` butterfly), by opcode, with the build's registers, stack
 frame and local loads/stores.
 
-    python benchmarks/sass_stage.py [--threads 224] [--min-blocks 1] [--lanes 8] [--out DIR] [--cuobjdump PATH]
+    python benchmarks/sass_stage.py [--threads 224] [--min-blocks 1] [--lanes 8] [--precision float64]
+        [--out DIR] [--cuobjdump PATH]
 
 ``cuobjdump`` is looked up on PATH, then in the ``nvidia-cuda-cuobjdump`` wheel (``pip install
 nvidia-cuda-cuobjdump nvidia-cuda-nvdisasm``). A static count is not a timing: it says how many instructions a
@@ -75,6 +76,8 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=224, help="block threads (the launch bound), default 224")
     ap.add_argument("--min-blocks", type=int, default=1, help="resident blocks per SM of the launch bound")
     ap.add_argument("--lanes", type=int, default=8, help="threads per particle (2 or more), default 8")
+    ap.add_argument("--precision", default="float64", choices=("float64", "float32"),
+                    help="the contact law's precision (float32: kernels/contact_f32.py), default float64")
     ap.add_argument("--out", default=None, help="folder for the build and k.sass (default: a temporary one)")
     ap.add_argument("--cuobjdump", default=None, help="path of cuobjdump")
     args = ap.parse_args(argv)
@@ -90,7 +93,7 @@ def main(argv=None) -> int:
 
     out = args.out or tempfile.mkdtemp(prefix="sass_stage_")
     shutil.rmtree(out, ignore_errors=True)
-    kernel = subcycle.subcycle_particles_kernel(args.threads, args.min_blocks, "float64", lanes=args.lanes,
+    kernel = subcycle.subcycle_particles_kernel(args.threads, args.min_blocks, args.precision, lanes=args.lanes,
                                                 layout="owner")
     kernel.module.options["block_dim"] = args.threads
     wp.compile_aot_module(kernel.module, arch=90, module_dir=out, use_ptx=False)
@@ -104,7 +107,8 @@ def main(argv=None) -> int:
     ops = opcode_counts(stage)
     usage = re.search(r"REG:(\d+) STACK:(\d+) SHARED:(\d+)", res)
     local = sum(1 for m in map(_LINE.match, sass.splitlines()) if m and re.search(r"\b(LDL|STL)\b", m.group(2)))
-    print(f"owner layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, float64")
+    print(f"owner layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
+          f"{args.precision} law")
     if usage:
         print(f"registers {usage.group(1)}, stack {usage.group(2)} B, static shared {usage.group(3)} B, "
               f"LDL/STL in the kernel {local}")
