@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|short|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|short|batchpair|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -309,6 +309,14 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
 " 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ ' | tee -a "$OUT/bench.txt"
     timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_ledger.py" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_ledger.txt" ;;
+  esac
+  case $what in
+  batchpair)
+    # for ~2 min after short: 16 cases by the defaults (2 lanes, 5 blocks per SM: 168 registers, a 136 B frame), then
+    # 4 blocks per SM (220 registers, no spills) beside 10 (one wave)
+    T=${T1:-60} bench --balls 28 --cases 16 --coupling subcycle --settle 0.05 --pre-drive 0.02 --sim-time 0.005
+    T=${T1:-70} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 2:float64:16:owner:4,2:float64:16:owner:10 ;;
   esac
   case $what in
   prof)
