@@ -22,11 +22,12 @@ particle, in one warp) find each particle's candidates within a skin (cell mates
 * "items": the candidates become the cell's contact items, every pair of cell mates once, then every
   particle-plane candidate (from the next warp boundary). At every RK stage each thread evaluates whole items (a
   warp runs one contact law), then each particle's group sums its items in candidate order (a lane takes every
-  ``lanes``-th, one warp butterfly adds the lanes) and its first lane advances it; one barrier after each of the
-  two phases.
+  ``lanes``-th, one warp butterfly adds the lanes) and its lanes advance it (position, velocity and spin a lane
+  each); one barrier after each of the two phases.
 * "owner": the candidates stay each particle's list (one pass, one barrier). At every RK stage each particle's
   group evaluates its own list (a pair from both sides; the kinematics per kind of contact, then one law for
-  both), one butterfly sums it, and the first lane advances the particle: one phase, one barrier.
+  both), one butterfly sums it, and its lanes advance the particle (position, velocity and spin a lane each): one
+  phase, one barrier.
 
 A particle faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently,
 and a rebuild whose candidates overflow the room for them (``ITEM_CAPACITY`` items of a cell, or a particle's
@@ -220,7 +221,8 @@ return r;
 @wp.func_native(_GROUP_SUM)
 def _group_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
     """Sum of ``v`` over this thread's group of ``lanes`` threads (aligned in its warp; a butterfly of the 6
-    components together), valid in the group's first lane; all 32 lanes of the warp must take part."""
+    components together), the same to the bit in every lane of the group (each level of the xor butterfly adds the
+    same two values in both lanes of a pair, and addition commutes); all 32 lanes of the warp must take part."""
     ...
 
 
@@ -1054,8 +1056,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     wr = 9 - rd
                     if wp.static(owner):
                         # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
-                        # sides, each side its half of the pair's powers and energy), sums them, and its first lane
-                        # advances it
+                        # sides, each side its half of the pair's powers and energy), sums them, and its lanes advance
+                        # it
                         if wp.static(serial):
                             # one thread runs the block (the CPU): each pair once, from its lower particle, whose
                             # reaction waits in the item buffer for the higher one (the sums in the same order)
@@ -1191,8 +1193,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         if ev:
                             break
                         # every particle's group sums its items in candidate order (mates below it, mates above
-                        # it, planes; lane sub takes every lanes-th of them), then its first lane advances it into
-                        # the other state buffer
+                        # it, planes; lane sub takes every lanes-th of them), then its lanes advance it into the other
+                        # state buffer
                         for p in range(g, p_end, groups):
                             f = zv
                             tq = zv
