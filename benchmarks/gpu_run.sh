@@ -294,7 +294,7 @@ for layout in ('owner', 'items'):
     # stage trims: the kinematics function, the predictor's zeros, the lanes' advance, _add_contact), each line with
     # its ledger closure (the fixed sign), then a 0.5 s warpdamp.run record
     # (the two-buffer loop on CUDA: its closure and wall), then the CUDA ledger tests
-    T=${T1:-75} onecase 8:float64:1:owner
+    T=${T1:-75} onecase 8:float64:1:owner,8:float32:1:owner
     if [ -d /tmp/wdb_b_22bd882 ]; then
       echo "baseline b_22bd882:" | tee -a "$OUT/bench.txt"
       PYTHONPATH=/tmp/w:/tmp/wdb_b_22bd882 T=60 onecase 8:float64:1:owner
@@ -308,15 +308,17 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
       's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 2))
 " 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ ' | tee -a "$OUT/bench.txt"
     timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_ledger.py" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_ledger.txt" ;;
+      "$repo/tests/test_ledger.py" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_ledger.txt"
+    timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k float32_contact_law 2>&1 | tail -4 | tee "$OUT/pytest_cuda_f32.txt" ;;
   esac
   case $what in
   batchpair)
-    # for ~2 min after short: 16 cases by the defaults (2 lanes, 5 blocks per SM: 168 registers, a 136 B frame), then
-    # 4 blocks per SM (220 registers, no spills) beside 10 (one wave)
+    # for ~2 min after short: 16 cases by the defaults (2 lanes, 5 blocks per SM: 168 registers, a 136 B frame) and
+    # with the float32 law, then 4 blocks per SM (220 registers, no spills; both laws) beside 10 (one wave)
     T=${T1:-60} bench --balls 28 --cases 16 --coupling subcycle --settle 0.05 --pre-drive 0.02 --sim-time 0.005
-    T=${T1:-70} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
-      --variants 2:float64:16:owner:4,2:float64:16:owner:10 ;;
+    T=${T1:-90} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 2:float32:16:owner:5,2:float64:16:owner:4,2:float32:16:owner:4,2:float64:16:owner:10 ;;
   esac
   case $what in
   prof)

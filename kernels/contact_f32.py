@@ -83,6 +83,107 @@ def elastic_energy(delta: wp.float32, kn: wp.float32):
     return wp.float32(0.4) * kn * delta * delta * wp.sqrt(delta)
 
 
+# Roots of the law on CUDA from the float32 PTX approximations (~2^-22 relative, no slow path and so no branch
+# on the contact's chain); on the CPU the IEEE float32 operations.
+_RSQRT32 = """
+#if defined(__CUDA_ARCH__)
+float r;
+asm("rsqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
+return r;
+#else
+return 1.0f / ::sqrtf(x);
+#endif
+"""
+
+
+@wp.func_native(_RSQRT32)
+def fast_rsqrt(x: wp.float32) -> wp.float32:
+    """``1 / sqrt(x)`` in float32 (the PTX approximation on CUDA) for ``x`` in float32's normal range."""
+    ...
+
+
+_SQRT32 = """
+#if defined(__CUDA_ARCH__)
+float r;
+asm("sqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
+return r;
+#else
+return ::sqrtf(x);
+#endif
+"""
+
+
+@wp.func_native(_SQRT32)
+def fast_sqrt(x: wp.float32) -> wp.float32:
+    """``sqrt(x)`` in float32 (the PTX approximation on CUDA) for ``x`` in float32's normal range or zero."""
+    ...
+
+
+_RCP32 = """
+#if defined(__CUDA_ARCH__)
+float r;
+asm("rcp.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
+return r;
+#else
+return 1.0f / x;
+#endif
+"""
+
+
+@wp.func_native(_RCP32)
+def fast_rcp(x: wp.float32) -> wp.float32:
+    """``1 / x`` in float32 (the PTX approximation on CUDA) for ``|x|`` in float32's normal range."""
+    ...
+
+
+@wp.func
+def pair_constants(kn_factor: wp.float32, alpha: wp.float32, ri: wp.float32, rj: wp.float32, mi: wp.float32,
+                   mj: wp.float32):
+    """The Hertz stiffness ``k = kn_factor sqrt(ri rj / (ri + rj))`` [N m^-3/2] (paper Eq. 18), the Tsuji damping
+    coefficient ``eta = alpha sqrt(m* k)`` and the effective mass ``m* = mi mj / (mi + mj)`` [kg] of a pair of
+    particles (radii [m], masses [kg]), in float32."""
+    rr = ri * rj
+    kn = kn_factor * rr * fast_rsqrt(rr * (ri + rj))
+    me = mi * mj * fast_rcp(mi + mj)
+    return kn, alpha * fast_sqrt(me * kn), me
+
+
+@wp.func
+def wall_constants(kn_factor: wp.float32, alpha: wp.float32, ri: wp.float32, mi: wp.float32):
+    """:func:`pair_constants` of a particle against a plane: ``k = kn_factor sqrt(ri)`` (paper Eq. 19),
+    ``eta = alpha sqrt(mi k)``, ``m* = mi``."""
+    kn = kn_factor * fast_sqrt(ri)
+    return kn, alpha * fast_sqrt(mi * kn), mi
+
+
+@wp.func
+def contact_terms(nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn: wp.float32, eta: wp.float32,
+                  me: wp.float32, mu: wp.float32, rate: wp.float32, arm_i: wp.float64):
+    """The law of :func:`warpdamp.kernels.contact.contact_response` in float32 for a touching contact whose
+    kinematics came in float64 (normal ``nrm``, overlap ``delta`` [m], contact-point relative velocity ``v_rel``
+    [m/s], lever arm ``arm_i`` [m]) and whose constants came from :func:`pair_constants` or
+    :func:`wall_constants`: the force on the particle [N], its torque about the particle's centre [N m], the normal
+    damping power ``(F_n - k delta^(3/2)) delta_dot`` [W] (formed without the cancellation), the friction power
+    ``F_t . v_t`` [W] (<= 0), and ``k delta^(5/2)`` (2.5 times the elastic energy) [J], each as float64."""
+    n = to_f32(nrm)
+    d = wp.float32(delta)
+    v = to_f32(v_rel)
+    sq = fast_sqrt(d)
+    dd = wp.dot(v, n)
+    fe = kn * d * sq
+    fd = eta * fast_sqrt(sq) * dd
+    fn = wp.max(fe + fd, _ZERO)
+    fnm = fd
+    if fe + fd <= _ZERO:
+        fnm = -fe
+    v_t = v - dd * n
+    inv = fast_rsqrt(wp.max(wp.dot(v_t, v_t), wp.float32(1.0e-30)))
+    ft = v_t * (-wp.min(mu * fn * inv, me * rate))
+    fc = ft - fn * n
+    return (to_f64(fc), to_f64(wp.cross(wp.float32(arm_i) * n, fc)), wp.float64(fnm * dd), wp.float64(wp.dot(ft, v_t)),
+            wp.float64(fe * d))
+
+
 @wp.func
 def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
     """Rotate ``v`` about the x axis by the angle with cosine ``c`` and sine ``s`` (float64)."""

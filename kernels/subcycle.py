@@ -418,6 +418,25 @@ def _add_contact(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, d
 
 
 @wp.func
+def _add_contact32(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d,
+                   kn: wp.float32, eta: wp.float32, me: wp.float32, mu: wp.float32, rate: wp.float32, arm_i: wp.float64,
+                   arm: wp.vec3d, hw: wp.float64, bh: wp.float64, wd: wp.float64, thd: wp.float64, f: wp.vec3d,
+                   tq: wp.vec3d, i_pn: wp.float64, i_pf: wp.float64, i_u: wp.float64, i_fz: wp.float64,
+                   i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64):
+    """:func:`_add_contact` with the float32 law of :func:`.contact_f32.contact_terms` (the kinematics and the sums
+    in float64; the law's constants ``kn``, ``eta``, ``me`` from :func:`_kinematics32`)."""
+    if touch == 0:
+        zero = wp.float64(0.0)
+        return f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, wp.vec3d(zero, zero, zero)
+    fc, tc, pn, pf, ue = contact_f32.contact_terms(nrm, delta, v_rel, kn, eta, me, mu, rate, arm_i)
+    r_fz, r_mx, r_pz, r_pm = _reaction_add(wall, i_fz, i_mx, i_pz, i_pm, bh, fc, arm, wd, thd)
+    i_e = i_u
+    if last:
+        i_e = i_u + (_TWO_FIFTHS * hw) * ue
+    return f + fc, tq + tc, i_pn + bh * (hw * pn), i_pf + bh * (-hw * pf), i_e, r_fz, r_mx, r_pz, r_pm, fc
+
+
+@wp.func
 def _no_integrals():
     """The interval integrals of a cell (``INTERVAL_COLUMNS``: F_z, M_x, normal and friction dissipation, contact
     energy, the powers of F_z and M_x on the cell) before any contact adds to them."""
@@ -448,6 +467,30 @@ def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp
     touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w,
                                                                 cs, sn, wd, thd)
     return touch, nrm, delta, v_rel, ri, ri, mi, arm_i, wp.float64(0.0), arm, kpw, a_pw, mu_pw, wp.float64(1.0)
+
+
+@wp.func
+def _kinematics32(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d,
+                  ri: wp.float64, mi: wp.float64, ri32: wp.float32, mi32: wp.float32,
+                  plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64], w: wp.float64, cs: wp.float64,
+                  sn: wp.float64, wd: wp.float64, thd: wp.float64, kpp: wp.float32, a_pp: wp.float32, mu_pp: wp.float32,
+                  kn_w: wp.float32, eta_w: wp.float32, mu_pw: wp.float32, hw_pair: wp.float64):
+    """:func:`_kinematics` for the float32 law: the kinematics in float64, the law's constants in float32 (a pair's
+    from :func:`.contact_f32.pair_constants`, a plane's ``kn_w``, ``eta_w`` of the particle, made once a stage):
+    ``(touch, normal, overlap, v_rel, kn, eta, m_eff, mu, arm_i, arm_j, arm, share)``."""
+    if k < count:
+        bk = k * _STRIDE
+        rj = _sh(bk + 36)
+        mj = _sh(bk + 37)
+        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
+            pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), rj, mj)
+        kn, eta, me = contact_f32.pair_constants(kpp, a_pp, ri32, wp.float32(rj), mi32, wp.float32(mj))
+        zero = wp.float64(0.0)
+        return touch, nrm, delta, v_rel, kn, eta, me, mu_pp, arm_i, arm_j, wp.vec3d(zero, zero, zero), hw_pair
+    kp = k - count
+    touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w,
+                                                                cs, sn, wd, thd)
+    return touch, nrm, delta, v_rel, kn_w, eta_w, mi32, mu_pw, arm_i, wp.float64(0.0), arm, wp.float64(1.0)
 
 
 @wp.func
@@ -752,9 +795,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
         law = contact if contact_precision == "float64" else contact_f32
     # the owner layout evaluates both kinds of contact through one law where the law is this package's
     # float64 one (the float32 and profiling laws take a branch per kind)
-    unified = law is contact
+    unified = law is contact or law is contact_f32
+    lean32 = law is contact_f32
     serial = bool(serial)
-    if serial and (layout != "owner" or not unified or (lanes is not None and int(lanes) != 1)):
+    if serial and (layout != "owner" or law is not contact or (lanes is not None and int(lanes) != 1)):
         raise ValueError("the serial kernel is the owner layout's with one lane and the float64 law")
     pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
@@ -876,6 +920,14 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             a_pw = case_contact[case, 3]
             mu_pp = case_contact[case, 4]
             mu_pw = case_contact[case, 5]
+            # the float32 law's constants (unused by the float64 law)
+            kpp32 = wp.float32(kpp)
+            kpw32 = wp.float32(kpw)
+            a_pp32 = wp.float32(a_pp)
+            a_pw32 = wp.float32(a_pw)
+            mu_pp32 = wp.float32(mu_pp)
+            mu_pw32 = wp.float32(mu_pw)
+            rate32 = wp.float32(friction_rate)
             zero = wp.float64(0.0)
             moving = wp.int32(0)
             if at_rest == 0 and c < n_cells:
@@ -1077,12 +1129,26 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 wi = _sh_vec(bp + rd + 6)
                                 ri = _sh(bp + 36)
                                 mi = _sh(bp + 37)
+                                if wp.static(lean32):
+                                    ri32 = wp.float32(ri)
+                                    mi32 = wp.float32(mi)
+                                    kn_w, eta_w, me_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
                                     if wp.static(serial):
                                         if k < p:
                                             continue  # the lower particle's evaluation left its reaction
-                                    if wp.static(unified):
+                                    if wp.static(lean32):
+                                        # as below, with the float32 law
+                                        kin = _kinematics32(k, count, rd, pi, vi, wi, ri, mi, ri32, mi32,
+                                                            plane_normal, plane_offset, w, cs, sn, wd, thd, kpp32,
+                                                            a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half)
+                                        touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm_j, arm, hw = kin
+                                        f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
+                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
+                                            arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz,
+                                            i_pm)
+                                    elif wp.static(unified):
                                         # a warp's lanes hold cell mates and planes alike: only the kinematics
                                         # of the contact branch, its law runs once for both kinds
                                         hw_pair = half

@@ -130,14 +130,26 @@ def test_contact_item_overflow_raises(device, layout):
     fits.check()
 
 
-def test_float32_contact_law_in_the_subcycled_kernel(device):
+@pytest.mark.parametrize("lanes", [None, 8])
+def test_float32_contact_law_in_the_subcycled_kernel(device, lanes):
     """The float32 contact law (kernels/contact_f32.py) in the subcycled kernel: a different compiled law
     (the runs are not bitwise equal) that agrees with float64 over a short run within 1e-5 in the modal
-    state and the dissipation ledger (tests/test_precision.py measures the law itself)."""
+    state and the dissipation ledger (tests/test_precision.py measures the law itself); with the solver's lanes
+    (on the CPU one) and with 8 lanes of the owner layout (on the CPU the CUDA block algorithm on fibers)."""
+    import warp as wp
+
     model, st = _settled(device=device)
     a, b = _copy(model, st), _copy(model, st)
-    SolverSubcycle(model, n_sub=5).step(a, 200)
-    SolverSubcycle(model, n_sub=5, contact_precision="float32").step(b, 200)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = lanes is not None
+    try:
+        s64 = SolverSubcycle(model, n_sub=5, lanes=lanes)
+        s32 = SolverSubcycle(model, n_sub=5, lanes=lanes, contact_precision="float32")
+        assert s32.layout == "owner" and (s32.block_dim > 1) == (lanes is not None or model.device.is_cuda)
+        s64.step(a, 200)
+        s32.step(b, 200)
+    finally:
+        wp.config.enable_cpu_blocks = saved
     qa, qb = a.modal_q.numpy(), b.modal_q.numpy()
     assert not np.array_equal(qa, qb)
     assert np.max(np.abs(qa - qb)) <= 1e-5 * np.max(np.abs(qa))
