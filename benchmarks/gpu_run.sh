@@ -310,7 +310,11 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
     timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_ledger.py" 2>&1 | tail -4 | tee "$OUT/pytest_cuda_ledger.txt"
     timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k float32_contact_law 2>&1 | tail -4 | tee "$OUT/pytest_cuda_f32.txt" ;;
+      "$repo/tests/test_subcycle.py" -k float32_contact_law 2>&1 | tail -4 | tee "$OUT/pytest_cuda_f32.txt"
+    # the float32 law on the card (approximate roots) against float64 and the round-off floor, subcycled
+    timeout 90 python3 "$repo/benchmarks/precision.py" --device cuda:0 --coupling subcycle --per-cell 28 \
+      --variants f64_perturbed f32_contact --json "$OUT/precision_cuda.json" 2>&1 | grep -v -e '^Module' -e '^Warp' \
+      -e '^ ' | tee "$OUT/precision_cuda.txt" ;;
   esac
   case $what in
   batchpair)

@@ -1,4 +1,4 @@
-"""float32 or float64 per quantity, by measurement: the same short CPU run in float64 (the reference),
+"""float32 or float64 per quantity, by measurement: the same short run in float64 (the reference; the CPU unless --device),
 with float32 contact arithmetic (:mod:`warpdamp.kernels.contact_f32`), with the particle state stored
 in float32 (positions, velocities and spins rounded to float32 after every step, float64 arithmetic),
 and in float64 runs that differ from the reference only by round-off: the contacts summed in the reverse
@@ -9,6 +9,7 @@ accelerations and velocities, the cells' vertical force and the energy ledger co
 run's ledger closes, and how the acceleration difference grows over the record.
 
     python benchmarks/precision.py [--per-cell 18 28] [--duration 0.01] [--json out.json]
+        [--device cuda:0 --coupling subcycle --variants f64_perturbed f64_perturbed_b f32_contact]
 
 Relative difference of a recorded quantity X: max |X_variant - X_ref| / max |X_ref| over cases,
 sensors and samples. Ledger closure: the run's own (``warpdamp.api.energy_closure``: max |drive work - stored
@@ -210,14 +211,19 @@ def variant(name: str):
         raise ValueError(f"unknown variant {name!r}")
 
 
-def config(per_cell: int, duration: float, settle_time: float):
+#: the variants that only the per-stage coupling has (they patch its force launch or its recorded step)
+STAGE_ONLY = ("f32_state", "f64_reordered")
+
+
+def config(per_cell: int, duration: float, settle_time: float, device: str = "cpu", coupling: str = "stage",
+           precision: str = "float64"):
     import warpdamp
 
     return warpdamp.load_config({
         "cells": {"layout": "list", "positions": CELL_Y},
         "particles": {"per_cell": per_cell},
-        "run": {"duration": duration, "settle_time": settle_time, "record_rate": 20000.0, "device": "cpu",
-                "coupling": "stage"},
+        "run": {"duration": duration, "settle_time": settle_time, "record_rate": 20000.0, "device": device,
+                "coupling": coupling, "contact_precision": precision},
     })
 
 
@@ -252,12 +258,26 @@ def rel_diff(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b)) / max(float(np.max(np.abs(b))), 1e-300))
 
 
-def measure(per_cell: int, duration: float, settle_time: float, variants, tmp: str) -> dict:
-    cfg = config(per_cell, duration, settle_time)
-    runs = {name: record(cfg, os.path.join(tmp, f"{name}_{per_cell}.h5"), name) for name in ("f64",) + tuple(variants)}
+def measure(per_cell: int, duration: float, settle_time: float, variants, tmp: str, device: str = "cpu",
+            coupling: str = "stage") -> dict:
+    """The reference and ``variants`` run and compared. With the subcycled coupling, 'f32_contact' is its own
+    float32 law (``run.contact_precision``); the per-stage coupling swaps its force kernel for
+    :mod:`warpdamp.kernels.contact_f32`'s."""
+    if coupling != "stage":
+        bad = [v for v in variants if v in STAGE_ONLY]
+        if bad:
+            raise SystemExit(f"error: variants {bad} need --coupling stage")
+    cfg = config(per_cell, duration, settle_time, device, coupling)
+    cfg32 = config(per_cell, duration, settle_time, device, coupling, "float32") if coupling != "stage" else cfg
+    runs = {}
+    for name in ("f64",) + tuple(variants):
+        own32 = name == "f32_contact" and coupling != "stage"
+        runs[name] = record(cfg32 if own32 else cfg, os.path.join(tmp, f"{name}_{per_cell}.h5"),
+                            "f64" if own32 else name)
     ref = runs["f64"]
     keys = ["sensor_acceleration", "sensor_velocity", "cell_force_z"] + [f"energy/{k}" for k in LEDGER]
-    out = {"per_cell": per_cell, "duration_s": duration, "settle_time_s": settle_time,
+    out = {"per_cell": per_cell, "duration_s": duration, "settle_time_s": settle_time, "device": device,
+           "coupling": coupling,
            "ledger_closure": {name: ledger_closure(r) for name, r in runs.items()}, "rel_diff": {}}
     n = ref["sensor_acceleration"].shape[-1]
     for name in variants:
@@ -286,7 +306,8 @@ def print_table(res: dict):
         res["ledger_closure"]["f64_floor_max"] = max(res["ledger_closure"][v] for v in floor)
         variants.insert(len(floor), "f64_floor_max")
     print(f"\n{res['per_cell']} balls per cell, {len(CELL_Y)} cells, settle {res['settle_time_s'] * 1e3:g} ms + "
-          f"record {res['duration_s'] * 1e3:g} ms, CPU; max relative difference against float64")
+          f"record {res['duration_s'] * 1e3:g} ms, {res['device']}, {res['coupling']} coupling; max relative difference "
+          "against float64")
     w = max(len(k) for k in res["rel_diff"][variants[0]]) + 2
     print("quantity".ljust(w) + "".join(v.rjust(16) for v in variants))
     for k in res["rel_diff"][variants[0]]:
@@ -305,13 +326,16 @@ def main(argv=None):
     p.add_argument("--settle-time", type=float, default=0.005, help="settle [s]")
     p.add_argument("--variants", nargs="+",
                    default=["f64_reordered", "f64_perturbed", "f64_perturbed_b", "f32_contact", "f32_state"])
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--coupling", default="stage", choices=["stage", "subcycle"],
+                   help="subcycle: 'f32_contact' is the subcycled kernel's own float32 law")
     p.add_argument("--json")
     a = p.parse_args(argv)
     wp.config.quiet = True
     tmp = tempfile.mkdtemp()
     results = []
     for n in a.per_cell:
-        res = measure(n, a.duration, a.settle_time, a.variants, tmp)
+        res = measure(n, a.duration, a.settle_time, a.variants, tmp, a.device, a.coupling)
         print_table(res)
         results.append(res)
     if a.json:
