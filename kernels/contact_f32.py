@@ -157,17 +157,59 @@ def wall_constants(kn_factor: wp.float32, alpha: wp.float32, ri: wp.float32, mi:
 
 
 @wp.func
-def contact_terms(nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn: wp.float32, eta: wp.float32,
-                  me: wp.float32, mu: wp.float32, rate: wp.float32, arm_i: wp.float64):
-    """The law of :func:`warpdamp.kernels.contact.contact_response` in float32 for a touching contact whose
-    kinematics came in float64 (normal ``nrm``, overlap ``delta`` [m], contact-point relative velocity ``v_rel``
-    [m/s], lever arm ``arm_i`` [m]) and whose constants came from :func:`pair_constants` or
+def pair_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3f, ri: wp.float64, pj: wp.vec3d, vj: wp.vec3d,
+                    wj: wp.vec3d, rj: wp.float64):
+    """The kinematics of the contact of particle i (spin ``wi`` in float32) with particle j for the float32 law, as
+    :func:`pair_contact` forms them (separation, distance, overlap and ``vi - vj`` in float64; the normal, the lever
+    arms and the relative velocity of the contact point then rounded to float32): ``(touch, normal, overlap,
+    v_rel, arm_i, arm_j)``."""
+    z = wp.vec3f(_ZERO, _ZERO, _ZERO)
+    d = pj - pi
+    dist2 = wp.dot(d, d)
+    reach = ri + rj
+    if dist2 >= reach * reach or dist2 <= _ZERO64:
+        return 0, z, _ZERO, z, _ZERO, _ZERO
+    inv = contact.rsqrt(dist2)
+    delta = reach - contact.sqrt_by(dist2, inv)
+    if delta <= _ZERO64:
+        return 0, z, _ZERO, z, _ZERO, _ZERO
+    n = to_f32(d * inv)
+    d32 = wp.float32(delta)
+    ai = wp.float32(ri) - _HALF * d32
+    aj = wp.float32(rj) - _HALF * d32
+    return 1, n, d32, to_f32(vi - vj) + wp.cross(ai * wi + aj * to_f32(wj), n), ai, aj
+
+
+@wp.func
+def wall_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3f, ri: wp.float64, normal: wp.vec3d, offset: wp.float64,
+                    w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64):
+    """The kinematics of the contact of a particle (spin ``wi`` in float32) with one plane of its cell for the float32
+    law, as :func:`wall_contact_cs` forms them (gap, overlap, contact point, the wall's velocity there and
+    ``vi - v_wall`` in float64; the normal, the relative velocity of the contact point and the lever arm then
+    rounded to float32): ``(touch, normal, overlap, v_rel, contact point from the cell centre [m], lever arm)``."""
+    rel = pi - wp.vec3d(_ZERO64, _ZERO64, w)
+    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
+    delta = ri - gap
+    if delta <= _ZERO64:
+        z = wp.vec3f(_ZERO, _ZERO, _ZERO)
+        return 0, z, _ZERO, z, wp.vec3d(_ZERO64, _ZERO64, _ZERO64), _ZERO
+    n64 = rotate_x(normal, cs, sn)
+    arm = rel + gap * n64
+    v_wall = wp.vec3d(_ZERO64, -thd * arm[2], wd + thd * arm[1])
+    n = to_f32(n64)
+    g = wp.float32(gap)
+    return 1, n, wp.float32(delta), to_f32(vi - v_wall) + wp.cross(g * wi, n), arm, g
+
+
+@wp.func
+def contact_terms(n: wp.vec3f, d: wp.float32, v: wp.vec3f, kn: wp.float32, eta: wp.float32, me: wp.float32,
+                  mu: wp.float32, rate: wp.float32, arm_i: wp.float32):
+    """The law of :func:`warpdamp.kernels.contact.contact_response` in float32 for a touching contact of normal ``n``,
+    overlap ``d`` [m], contact-point relative velocity ``v`` [m/s] and lever arm ``arm_i`` [m] (from
+    :func:`pair_kinematics` or :func:`wall_kinematics`), with constants from :func:`pair_constants` or
     :func:`wall_constants`: the force on the particle [N], its torque about the particle's centre [N m], the normal
     damping power ``(F_n - k delta^(3/2)) delta_dot`` [W] (formed without the cancellation), the friction power
     ``F_t . v_t`` [W] (<= 0), and ``k delta^(5/2)`` (2.5 times the elastic energy) [J], each as float64."""
-    n = to_f32(nrm)
-    d = wp.float32(delta)
-    v = to_f32(v_rel)
     sq = fast_sqrt(d)
     dd = wp.dot(v, n)
     fe = kn * d * sq
@@ -180,7 +222,7 @@ def contact_terms(nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn: wp.floa
     inv = fast_rsqrt(wp.max(wp.dot(v_t, v_t), wp.float32(1.0e-30)))
     ft = v_t * (-wp.min(mu * fn * inv, me * rate))
     fc = ft - fn * n
-    return (to_f64(fc), to_f64(wp.cross(wp.float32(arm_i) * n, fc)), wp.float64(fnm * dd), wp.float64(wp.dot(ft, v_t)),
+    return (to_f64(fc), to_f64(wp.cross(arm_i * n, fc)), wp.float64(fnm * dd), wp.float64(wp.dot(ft, v_t)),
             wp.float64(fe * d))
 
 

@@ -418,13 +418,13 @@ def _add_contact(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, d
 
 
 @wp.func
-def _add_contact32(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d,
-                   kn: wp.float32, eta: wp.float32, me: wp.float32, mu: wp.float32, rate: wp.float32, arm_i: wp.float64,
+def _add_contact32(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3f, delta: wp.float32, v_rel: wp.vec3f,
+                   kn: wp.float32, eta: wp.float32, me: wp.float32, mu: wp.float32, rate: wp.float32, arm_i: wp.float32,
                    arm: wp.vec3d, hw: wp.float64, bh: wp.float64, wd: wp.float64, thd: wp.float64, f: wp.vec3d,
                    tq: wp.vec3d, i_pn: wp.float64, i_pf: wp.float64, i_u: wp.float64, i_fz: wp.float64,
                    i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64):
-    """:func:`_add_contact` with the float32 law of :func:`.contact_f32.contact_terms` (the kinematics and the sums
-    in float64; the law's constants ``kn``, ``eta``, ``me`` from :func:`_kinematics32`)."""
+    """:func:`_add_contact` with the float32 law of :func:`.contact_f32.contact_terms` (the kinematics of
+    :func:`_kinematics32`; the sums in float64)."""
     if touch == 0:
         zero = wp.float64(0.0)
         return f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, wp.vec3d(zero, zero, zero)
@@ -470,27 +470,27 @@ def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp
 
 
 @wp.func
-def _kinematics32(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d,
-                  ri: wp.float64, mi: wp.float64, ri32: wp.float32, mi32: wp.float32,
-                  plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64], w: wp.float64, cs: wp.float64,
-                  sn: wp.float64, wd: wp.float64, thd: wp.float64, kpp: wp.float32, a_pp: wp.float32, mu_pp: wp.float32,
-                  kn_w: wp.float32, eta_w: wp.float32, mu_pw: wp.float32, hw_pair: wp.float64):
-    """:func:`_kinematics` for the float32 law: the kinematics in float64, the law's constants in float32 (a pair's
-    from :func:`.contact_f32.pair_constants`, a plane's ``kn_w``, ``eta_w`` of the particle, made once a stage):
-    ``(touch, normal, overlap, v_rel, kn, eta, m_eff, mu, arm_i, arm_j, arm, share)``."""
+def _kinematics32(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3f,
+                  ri: wp.float64, ri32: wp.float32, mi32: wp.float32, plane_normal: wp.array[wp.vec3d],
+                  plane_offset: wp.array[wp.float64], w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64,
+                  thd: wp.float64, kpp: wp.float32, a_pp: wp.float32, mu_pp: wp.float32, kn_w: wp.float32,
+                  eta_w: wp.float32, mu_pw: wp.float32, hw_pair: wp.float64):
+    """:func:`_kinematics` for the float32 law (:func:`.contact_f32.pair_kinematics`,
+    :func:`.contact_f32.wall_kinematics`; the particle's spin ``wi``, radius ``ri32`` and mass ``mi32`` in float32):
+    the law's constants in float32, a pair's from :func:`.contact_f32.pair_constants`, a plane's ``kn_w``,
+    ``eta_w`` of the particle: ``(touch, normal, overlap, v_rel, kn, eta, m_eff, mu, arm_i, arm, share)``."""
     if k < count:
         bk = k * _STRIDE
         rj = _sh(bk + 36)
-        mj = _sh(bk + 37)
-        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
-            pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), rj, mj)
-        kn, eta, me = contact_f32.pair_constants(kpp, a_pp, ri32, wp.float32(rj), mi32, wp.float32(mj))
+        touch, nrm, delta, v_rel, arm_i, arm_j = contact_f32.pair_kinematics(
+            pi, vi, wi, ri, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), rj)
+        kn, eta, me = contact_f32.pair_constants(kpp, a_pp, ri32, wp.float32(rj), mi32, wp.float32(_sh(bk + 37)))
         zero = wp.float64(0.0)
-        return touch, nrm, delta, v_rel, kn, eta, me, mu_pp, arm_i, arm_j, wp.vec3d(zero, zero, zero), hw_pair
+        return touch, nrm, delta, v_rel, kn, eta, me, mu_pp, arm_i, wp.vec3d(zero, zero, zero), hw_pair
     kp = k - count
-    touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w,
-                                                                cs, sn, wd, thd)
-    return touch, nrm, delta, v_rel, kn_w, eta_w, mi32, mu_pw, arm_i, wp.float64(0.0), arm, wp.float64(1.0)
+    touch, nrm, delta, v_rel, arm, arm_i = contact_f32.wall_kinematics(pi, vi, wi, ri, plane_normal[kp],
+                                                                      plane_offset[kp], w, cs, sn, wd, thd)
+    return touch, nrm, delta, v_rel, kn_w, eta_w, mi32, mu_pw, arm_i, arm, wp.float64(1.0)
 
 
 @wp.func
@@ -1132,6 +1132,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 if wp.static(lean32):
                                     ri32 = wp.float32(ri)
                                     mi32 = wp.float32(mi)
+                                    wi32 = contact_f32.to_f32(wi)
                                     kn_w, eta_w, me_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
@@ -1140,10 +1141,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             continue  # the lower particle's evaluation left its reaction
                                     if wp.static(lean32):
                                         # as below, with the float32 law
-                                        kin = _kinematics32(k, count, rd, pi, vi, wi, ri, mi, ri32, mi32,
+                                        kin = _kinematics32(k, count, rd, pi, vi, wi32, ri, ri32, mi32,
                                                             plane_normal, plane_offset, w, cs, sn, wd, thd, kpp32,
                                                             a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half)
-                                        touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm_j, arm, hw = kin
+                                        touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm, hw = kin
                                         f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
                                             touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
                                             arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz,
