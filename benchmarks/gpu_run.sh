@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|short|batchpair|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -287,6 +287,16 @@ for layout in ('owner', 'items'):
     elif [ "$what" = ncu2 ]; then
       echo "no ncu here"
     fi
+  esac
+  case $what in
+  laws)
+    # for a lease of ~3 min: the two contact laws of the owner layout, one case (8 lanes) and 16 cases (the batch
+    # defaults: 2 lanes, 5 blocks per SM), one process each, on the bed of a record; then the float32 law's CUDA test
+    T=${T1:-90} onecase 8:float64:1:owner,8:float32:1:owner
+    T=${T1:-90} bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 2:float64:16:owner:5,2:float32:16:owner:5
+    timeout 60 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k float32_contact_law 2>&1 | tail -4 | tee "$OUT/pytest_cuda_f32.txt" ;;
   esac
   case $what in
   short)
