@@ -150,31 +150,47 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
-def pair_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
-                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64):
-    """The kinematics of the contact of particle i with particle j: whether they touch (1 or 0), the
-    normal from i to j, the overlap [m], the relative velocity of the contact point [m/s], the two factors
-    ``a``, ``b`` of the Hertz stiffness ``k = kn_factor a / sqrt(b)``, the effective mass [kg], and the lever
-    arms [m] of i and j (from each centre to the contact point)."""
+def pair_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, pj: wp.vec3d, vj: wp.vec3d,
+                    wj: wp.vec3d, rj: wp.float64):
+    """The kinematics of the contact of particle i with particle j: whether they touch (1 or 0), the normal from i
+    to j, the overlap [m], the relative velocity of the contact point [m/s], and the lever arms [m] of i and j
+    (from each centre to the contact point)."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
     d = pj - pi
     dist2 = wp.dot(d, d)
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
-        return 0, z, _ZERO, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
+        return 0, z, _ZERO, z, _ZERO, _ZERO
     # the overlap from the distance rounded as a square root is (it cancels: reach - dist ~ 1e-8 m against
     # 2.5e-3 m) and the normal from the reciprocal square root, both from one chain
     inv = rsqrt(dist2)
     delta = reach - sqrt_by(dist2, inv)
     if delta <= _ZERO:  # dist2 just under reach^2 whose root rounds to reach
-        return 0, z, _ZERO, z, _ZERO, _ZERO, _ZERO, _ZERO, _ZERO
+        return 0, z, _ZERO, z, _ZERO, _ZERO
     n = d * inv
-    rr = ri * rj
     ai = ri - _HALF * delta
     aj = rj - _HALF * delta
-    v_rel = vi - vj + wp.cross(ai * wi + aj * wj, n)
-    # k = kn_factor sqrt(ri rj / reach)
-    return 1, n, delta, v_rel, rr, rr * reach, mi * mj * recip(mi + mj), ai, aj
+    return 1, n, delta, vi - vj + wp.cross(ai * wi + aj * wj, n), ai, aj
+
+
+@wp.func
+def pair_factors(ri: wp.float64, rj: wp.float64, mi: wp.float64, mj: wp.float64):
+    """The two factors ``a``, ``b`` of the Hertz stiffness ``k = kn_factor a / sqrt(b)`` of a pair of particles
+    (radii [m]; ``k = kn_factor sqrt(ri rj / (ri + rj))``) and its effective mass [kg] (masses [kg])."""
+    rr = ri * rj
+    return rr, rr * (ri + rj), mi * mj * recip(mi + mj)
+
+
+@wp.func
+def pair_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: wp.float64,
+                  pj: wp.vec3d, vj: wp.vec3d, wj: wp.vec3d, rj: wp.float64, mj: wp.float64):
+    """The kinematics of the contact of particle i with particle j (:func:`pair_kinematics`) and the factors of its
+    law (:func:`pair_factors`): whether they touch (1 or 0), the normal from i to j, the overlap [m], the relative
+    velocity of the contact point [m/s], the two factors ``a``, ``b`` of the Hertz stiffness
+    ``k = kn_factor a / sqrt(b)``, the effective mass [kg], and the lever arms [m] of i and j."""
+    touch, n, delta, v_rel, ai, aj = pair_kinematics(pi, vi, wi, ri, pj, vj, wj, rj)
+    ka, kb, m_eff = pair_factors(ri, rj, mi, mj)
+    return touch, n, delta, v_rel, ka, kb, m_eff, ai, aj
 
 
 @wp.func
@@ -197,15 +213,22 @@ def wall_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, norm
 
 
 @wp.func
-def contact_response(n: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn_factor: wp.float64, ka: wp.float64,
-                     kb: wp.float64, alpha: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64):
-    """The contact law (paper Eqs. 16-23) of a touching contact of normal ``n``, overlap ``delta`` [m] and
-    contact-point relative velocity ``v_rel`` [m/s], of stiffness ``k = kn_factor ka / sqrt(kb)`` and effective
-    mass ``m_eff`` [kg]: the force on the particle [N], the elastic part ``k delta^(3/2)`` of the normal force and
-    the normal force itself [N], the friction force [N], the slip velocity [m/s] and the normal rate [m/s]."""
+def law_constants(kn_factor: wp.float64, ka: wp.float64, kb: wp.float64, alpha: wp.float64, m_eff: wp.float64):
+    """The Hertz stiffness ``k = kn_factor ka / sqrt(kb)`` [N m^-3/2] (paper Eqs. 18-19) and the Tsuji damping
+    coefficient ``eta = alpha sqrt(m_eff k)`` of a contact of effective mass ``m_eff`` [kg]."""
     kn = kn_factor * ka * rsqrt(kb)
     mk = m_eff * kn
-    eta = alpha * mk * rsqrt(mk)
+    return kn, alpha * mk * rsqrt(mk)
+
+
+@wp.func
+def contact_law(n: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn: wp.float64, eta: wp.float64, mu: wp.float64,
+                m_eff: wp.float64, rate: wp.float64):
+    """The contact law (paper Eqs. 16-23) of a touching contact of normal ``n``, overlap ``delta`` [m] and
+    contact-point relative velocity ``v_rel`` [m/s], of stiffness ``kn`` and damping coefficient ``eta``
+    (:func:`law_constants`) and effective mass ``m_eff`` [kg]: the force on the particle [N], the elastic part
+    ``k delta^(3/2)`` of the normal force and the normal force itself [N], the friction force [N], the slip
+    velocity [m/s] and the normal rate [m/s]."""
     u = rqrt(delta)
     sq = delta * u * u
     delta_dot = wp.dot(v_rel, n)
@@ -214,6 +237,15 @@ def contact_response(n: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn_factor:
     v_t = v_rel - delta_dot * n
     ft = coulomb_friction(v_t, fn, mu, m_eff, rate)
     return ft - fn * n, fe, fn, ft, v_t, delta_dot
+
+
+@wp.func
+def contact_response(n: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d, kn_factor: wp.float64, ka: wp.float64,
+                     kb: wp.float64, alpha: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64):
+    """:func:`contact_law` with the stiffness ``k = kn_factor ka / sqrt(kb)`` and the damping coefficient of
+    :func:`law_constants`."""
+    kn, eta = law_constants(kn_factor, ka, kb, alpha, m_eff)
+    return contact_law(n, delta, v_rel, kn, eta, mu, m_eff, rate)
 
 
 @wp.func

@@ -399,10 +399,10 @@ def _reaction_add(wall: wp.bool, i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.fl
 
 @wp.func
 def _add_contact(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, delta: wp.float64, v_rel: wp.vec3d,
-                 kf: wp.float64, ka: wp.float64, kb: wp.float64, al: wp.float64, mu: wp.float64, m_eff: wp.float64,
-                 rate: wp.float64, arm_i: wp.float64, arm: wp.vec3d, hw: wp.float64, bh: wp.float64, wd: wp.float64,
-                 thd: wp.float64, f: wp.vec3d, tq: wp.vec3d, i_pn: wp.float64, i_pf: wp.float64, i_u: wp.float64,
-                 i_fz: wp.float64, i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64):
+                 kn: wp.float64, eta: wp.float64, mu: wp.float64, m_eff: wp.float64, rate: wp.float64,
+                 arm_i: wp.float64, arm: wp.vec3d, hw: wp.float64, bh: wp.float64, wd: wp.float64, thd: wp.float64,
+                 f: wp.vec3d, tq: wp.vec3d, i_pn: wp.float64, i_pf: wp.float64, i_u: wp.float64, i_fz: wp.float64,
+                 i_mx: wp.float64, i_pz: wp.float64, i_pm: wp.float64):
     """A candidate's contact (the kinematics and law constants of :func:`_kinematics`) added to the particle's force
     ``f`` and torque ``tq`` and to the interval integrals (``INTERVAL_COLUMNS``; stage weight ``bh``, energy share
     ``hw``): ``(f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc)`` with ``fc`` the contact force on the particle.
@@ -411,7 +411,7 @@ def _add_contact(touch: wp.int32, wall: wp.bool, last: wp.bool, nrm: wp.vec3d, d
     if touch == 0:
         zero = wp.float64(0.0)
         return f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, wp.vec3d(zero, zero, zero)
-    fc, fe, fn, f_fr, v_t, dd = contact.contact_response(nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff, rate)
+    fc, fe, fn, f_fr, v_t, dd = contact.contact_law(nrm, delta, v_rel, kn, eta, mu, m_eff, rate)
     r_fz, r_mx, r_pz, r_pm = _reaction_add(wall, i_fz, i_mx, i_pz, i_pm, bh, fc, arm, wd, thd)
     return (f + fc, tq + wp.cross(arm_i * nrm, fc), i_pn + bh * (hw * (fn - fe) * dd),
             i_pf + bh * (-hw * wp.dot(f_fr, v_t)), _energy_add(last, i_u, hw, fe, delta), r_fz, r_mx, r_pz, r_pm, fc)
@@ -448,25 +448,36 @@ def _no_integrals():
 def _kinematics(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64,
                 mi: wp.float64, plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64], w: wp.float64,
                 cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64, kpp: wp.float64, a_pp: wp.float64,
-                mu_pp: wp.float64, kpw: wp.float64, a_pw: wp.float64, mu_pw: wp.float64, hw_pair: wp.float64):
+                mu_pp: wp.float64, kpw: wp.float64, a_pw: wp.float64, mu_pw: wp.float64, hw_pair: wp.float64,
+                uniform: wp.int32, kn_c: wp.float64, eta_c: wp.float64, me_c: wp.float64, kn_wc: wp.float64,
+                eta_wc: wp.float64):
     """The kinematics of candidate ``k`` of a particle (state ``pi, vi, wi``, radius ``ri``, mass ``mi``; cell mates
     ``0 .. count - 1`` from shared state buffer ``rd``, then the planes) and the constants of its contact law, for the
-    one law of both kinds: ``(touch, normal, overlap, v_rel, ka, kb, m_eff, arm_i, arm_j, arm, kn_factor, alpha, mu,
-    share)``, ``arm`` the contact point from the cell centre (planes), ``share`` the particle's share of the contact's
-    energy (``hw_pair`` for a cell mate, 1 for a plane). Each kind returns from its own branch, so that the two
-    kinds' values meet without a select per value."""
+    one law of both kinds: ``(touch, normal, overlap, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, share)``,
+    ``arm`` the contact point from the cell centre (planes), ``share`` the particle's share of the contact's energy
+    (``hw_pair`` for a cell mate, 1 for a plane). In a ``uniform`` cell (all its particles of one radius and mass) the
+    law's constants are the cell's (``kn_c``, ``eta_c``, ``me_c`` of a pair, ``kn_wc``, ``eta_wc`` of a plane: the
+    same values that the particle's own radius and mass give, made once a launch). Each kind returns from its own
+    branch, so that the two kinds' values meet without a select per value."""
     if k < count:
         bk = k * _STRIDE
-        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j = contact.pair_geometry(
-            pi, vi, wi, ri, mi, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), _sh(bk + 36),
-            _sh(bk + 37))
+        rj = _sh(bk + 36)
+        touch, nrm, delta, v_rel, arm_i, arm_j = contact.pair_kinematics(
+            pi, vi, wi, ri, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), rj)
         zero = wp.float64(0.0)
         no_arm = wp.vec3d(zero, zero, zero)
-        return touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, no_arm, kpp, a_pp, mu_pp, hw_pair
+        if uniform != 0:
+            return touch, nrm, delta, v_rel, kn_c, eta_c, me_c, arm_i, arm_j, no_arm, mu_pp, hw_pair
+        ka, kb, m_eff = contact.pair_factors(ri, rj, mi, _sh(bk + 37))
+        kn, eta = contact.law_constants(kpp, ka, kb, a_pp, m_eff)
+        return touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, no_arm, mu_pp, hw_pair
     kp = k - count
     touch, nrm, delta, v_rel, arm, arm_i = contact.wall_geometry(pi, vi, wi, ri, plane_normal[kp], plane_offset[kp], w,
                                                                 cs, sn, wd, thd)
-    return touch, nrm, delta, v_rel, ri, ri, mi, arm_i, wp.float64(0.0), arm, kpw, a_pw, mu_pw, wp.float64(1.0)
+    if uniform != 0:
+        return touch, nrm, delta, v_rel, kn_wc, eta_wc, mi, arm_i, wp.float64(0.0), arm, mu_pw, wp.float64(1.0)
+    kn, eta = contact.law_constants(kpw, ri, ri, a_pw, mi)
+    return touch, nrm, delta, v_rel, kn, eta, mi, arm_i, wp.float64(0.0), arm, mu_pw, wp.float64(1.0)
 
 
 @wp.func
@@ -474,18 +485,22 @@ def _kinematics32(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, vi: 
                   ri: wp.float64, ri32: wp.float32, mi32: wp.float32, plane_normal: wp.array[wp.vec3d],
                   plane_offset: wp.array[wp.float64], w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64,
                   thd: wp.float64, kpp: wp.float32, a_pp: wp.float32, mu_pp: wp.float32, kn_w: wp.float32,
-                  eta_w: wp.float32, mu_pw: wp.float32, hw_pair: wp.float64):
+                  eta_w: wp.float32, mu_pw: wp.float32, hw_pair: wp.float64, uniform: wp.int32, kn_c: wp.float32,
+                  eta_c: wp.float32, me_c: wp.float32):
     """:func:`_kinematics` for the float32 law (:func:`.contact_f32.pair_kinematics`,
     :func:`.contact_f32.wall_kinematics`; the particle's spin ``wi``, radius ``ri32`` and mass ``mi32`` in float32):
-    the law's constants in float32, a pair's from :func:`.contact_f32.pair_constants`, a plane's ``kn_w``,
-    ``eta_w`` of the particle: ``(touch, normal, overlap, v_rel, kn, eta, m_eff, mu, arm_i, arm, share)``."""
+    the law's constants in float32, a pair's from :func:`.contact_f32.pair_constants` (in a ``uniform`` cell the
+    cell's ``kn_c``, ``eta_c``, ``me_c``), a plane's ``kn_w``, ``eta_w`` of the particle: ``(touch, normal, overlap,
+    v_rel, kn, eta, m_eff, mu, arm_i, arm, share)``."""
     if k < count:
         bk = k * _STRIDE
         rj = _sh(bk + 36)
         touch, nrm, delta, v_rel, arm_i, arm_j = contact_f32.pair_kinematics(
             pi, vi, wi, ri, _sh_vec(bk + rd), _sh_vec(bk + rd + 3), _sh_vec(bk + rd + 6), rj)
-        kn, eta, me = contact_f32.pair_constants(kpp, a_pp, ri32, wp.float32(rj), mi32, wp.float32(_sh(bk + 37)))
         zero = wp.float64(0.0)
+        if uniform != 0:
+            return touch, nrm, delta, v_rel, kn_c, eta_c, me_c, mu_pp, arm_i, wp.vec3d(zero, zero, zero), hw_pair
+        kn, eta, me = contact_f32.pair_constants(kpp, a_pp, ri32, wp.float32(rj), mi32, wp.float32(_sh(bk + 37)))
         return touch, nrm, delta, v_rel, kn, eta, me, mu_pp, arm_i, wp.vec3d(zero, zero, zero), hw_pair
     kp = k - count
     touch, nrm, delta, v_rel, arm, arm_i = contact_f32.wall_kinematics(pi, vi, wi, ri, plane_normal[kp],
@@ -969,6 +984,26 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             cth_c = wp.cos(cth)
             cth_s = wp.sin(cth)
             block_sync()
+            # a cell of particles of one radius and mass (bitwise) takes its contact laws' constants from here: the
+            # values each contact's own radii and masses give
+            r0 = _sh(36)
+            m0 = _sh(37)
+            uniform = wp.int32(1)
+            for j in range(1, count):
+                if _sh(j * _STRIDE + 36) != r0 or _sh(j * _STRIDE + 37) != m0:
+                    uniform = wp.int32(0)
+            if count == 0:
+                uniform = wp.int32(0)
+                r0 = wp.float64(1.0)
+                m0 = wp.float64(1.0)
+            ka_c, kb_c, me_c = contact.pair_factors(r0, r0, m0, m0)
+            kn_c, eta_c = contact.law_constants(kpp, ka_c, kb_c, a_pp, me_c)
+            kn_wc, eta_wc = contact.law_constants(kpw, r0, r0, a_pw, m0)
+            # the same for the float32 law (unused by the float64 law)
+            r032 = wp.float32(r0)
+            m032 = wp.float32(m0)
+            kn_c32, eta_c32, me_c32 = contact_f32.pair_constants(kpp32, a_pp32, r032, r032, m032, m032)
+            kn_wc32, eta_wc32, me_wc32 = contact_f32.wall_constants(kpw32, a_pw32, r032, m032)
             if wp.static(clocks):
                 t_now = _clock()
                 ck0 = ck0 + (t_now - t_last)
@@ -1133,7 +1168,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                     ri32 = wp.float32(ri)
                                     mi32 = wp.float32(mi)
                                     wi32 = contact_f32.to_f32(wi)
-                                    kn_w, eta_w, me_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
+                                    kn_w = kn_wc32
+                                    eta_w = eta_wc32
+                                    if uniform == 0:
+                                        kn_w, eta_w, me_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
                                     if wp.static(serial):
@@ -1143,7 +1181,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         # as below, with the float32 law
                                         kin = _kinematics32(k, count, rd, pi, vi, wi32, ri, ri32, mi32,
                                                             plane_normal, plane_offset, w, cs, sn, wd, thd, kpp32,
-                                                            a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half)
+                                                            a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half, uniform,
+                                                            kn_c32, eta_c32, me_c32)
                                         touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm, hw = kin
                                         f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
                                             touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
@@ -1157,12 +1196,12 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             hw_pair = wp.float64(1.0)
                                         kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal, plane_offset,
                                                           w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
-                                                          hw_pair)
-                                        touch, nrm, delta, v_rel, ka, kb, m_eff, arm_i, arm_j, arm, kf, al, mu, hw = kin
+                                                          hw_pair, uniform, kn_c, eta_c, me_c, kn_wc, eta_wc)
+                                        touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kin
                                         # the law where the candidate touches (a plane's reaction on the cell: -fc at
                                         # the contact point)
                                         f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
-                                            touch, k >= count, last, nrm, delta, v_rel, kf, ka, kb, al, mu, m_eff,
+                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
                                             friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz,
                                             i_mx, i_pz, i_pm)
                                         if wp.static(serial):

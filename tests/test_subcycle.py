@@ -307,6 +307,47 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
         np.testing.assert_allclose(case[r, :, 8:], case[0, :, 8:], rtol=1e-9, atol=0)
 
 
+@pytest.mark.parametrize("precision,rtol", [("float64", 1e-9), ("float32", 1e-5)])
+def test_cells_of_mixed_particles_take_each_contacts_own_law_constants(device, precision, rtol):
+    """A cell whose particles are all of one radius and mass takes its contact laws' stiffness and damping from
+    constants made once a launch; a cell of mixed particles takes each contact's own. Cell 0 here is mixed (three
+    balls 40 % heavier, three 3 % smaller, settled so), cell 1 stays uniform: the owner layout's evaluation with
+    thread blocks (on the CPU the CUDA block algorithm on fibers) of a driven state against the per-stage brute
+    force of the same state gives both cells' reaction force, moment and contact energy to round-off (float64) or
+    to the float32 law's rounding (cell 0's first ball's constants used for all its contacts: 0.6 % off)."""
+    import warp as wp
+
+    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
+                                "particles": {"per_cell": 18},
+                                "run": {"duration": 0.01, "settle_time": 0.002}})
+    model, _, _ = build(cfg, device)
+    start = model.host["cell_particle_start"][0]
+    m, r = model.particle_mass.numpy(), model.particle_radius.numpy()
+    m[start + 1:start + 13:4] *= 1.4
+    r[start + 3:start + 15:4] *= 0.97  # smaller: no new overlaps where the builder placed them
+    model.particle_mass.assign(m)
+    model.particle_radius.assign(r)
+    st = model.state()
+    ref = SolverRK4(model)
+    settle(model, st, ref, 0.002)
+    static_equilibrium(model, st, ref)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = True
+    try:
+        solver = SolverSubcycle(model, n_sub=5, lanes=8, layout="owner", contact_precision=precision)
+        assert solver.block_dim > 1
+        solver.step(st, 150)  # 0.15 ms of drive: the beds move with their cells (both on their floors then)
+        solver.evaluate(st)
+        fast = st.cell_load.numpy()[: model.n_cells, [0, 1, 4]].copy()
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    ref.evaluate(st)
+    slow = st.cell_load.numpy()[: model.n_cells, [0, 1, 4]]
+    assert np.all(np.abs(slow[:, 0]) > 0) and np.all(slow[:, 2] > 0)  # both beds touch their cells
+    print("mixed cells, kernel vs brute force:", np.max(np.abs(fast - slow) / np.max(np.abs(slow), axis=0)))
+    assert np.max(np.abs(fast - slow) / np.max(np.abs(slow), axis=0)) < rtol
+
+
 def test_cell_tilt_by_the_angle_sum_equals_cos_and_sin(device):
     """The particle kernel's cos and sin of the cell tilt ``th0 + d`` from those of ``th0`` (the angle sum with
     the series of ``d``, or directly for ``|d| >= 0.01``) against NumPy's, for tilts up to 0.3 rad and steps
