@@ -808,8 +808,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     fixed_lanes = key[5]
     if law is None:
         law = contact if contact_precision == "float64" else contact_f32
-    # the owner layout evaluates both kinds of contact through one law where the law is this package's
-    # float64 one (the float32 and profiling laws take a branch per kind)
+    # the owner layout evaluates both kinds of contact through one law where the law is this package's float64 or
+    # float32 one (the lean float32 law: `_kinematics32`, `_add_contact32`); a profiling law takes a branch per kind
     unified = law is contact or law is contact_f32
     lean32 = law is contact_f32
     serial = bool(serial)
