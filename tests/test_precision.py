@@ -275,3 +275,20 @@ def test_short_run_f32_contact_agrees(tmp_path, device):
     assert set(diffs) >= {"acc", "drive_work", "normal_damping", "friction", "contact_elastic", "particle_kinetic"}
     bad = {k: v for k, v in diffs.items() if v > RUN_RTOL}
     assert not bad, bad
+
+
+def test_precision_script_measures_the_subcycled_float32_law(tmp_path, device):
+    """``benchmarks/precision.py --coupling subcycle``: its 'f32_contact' variant is the subcycled kernel's own
+    float32 law (``run.contact_precision``), which differs from float64 (the law was in use) by less than RUN_RTOL
+    in the sensor accelerations over a short run from a settled bed; the per-stage-only variants are refused."""
+    from paths import benchmark_module
+
+    prec = benchmark_module("precision")
+    with pytest.raises(SystemExit, match="need --coupling stage"):
+        prec.measure(6, 0.001, 0.001, ["f32_state"], str(tmp_path), device, "subcycle")
+    res = prec.measure(6, 0.002, 0.004, ["f32_contact"], str(tmp_path), device, "subcycle")
+    d = res["rel_diff"]["f32_contact"]
+    print("subcycled float32 law vs float64:", d["sensor_acceleration"], d["particle_dissipation_total"])
+    assert res["coupling"] == "subcycle"
+    assert 0.0 < d["sensor_acceleration"] < RUN_RTOL
+    assert res["ledger_closure"]["f32_contact"] < 1e-2
