@@ -150,22 +150,32 @@ def rotate_x(v: wp.vec3d, c: wp.float64, s: wp.float64):
 
 
 @wp.func
-def pair_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, pj: wp.vec3d, vj: wp.vec3d,
-                    wj: wp.vec3d, rj: wp.float64):
-    """The kinematics of the contact of particle i with particle j: whether they touch (1 or 0), the normal from i
-    to j, the overlap [m], the relative velocity of the contact point [m/s], and the lever arms [m] of i and j
-    (from each centre to the contact point)."""
-    z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+def pair_overlap(pi: wp.vec3d, ri: wp.float64, pj: wp.vec3d, rj: wp.float64):
+    """Whether particles i and j (centres [m], radii [m]) overlap (1 or 0), their separation ``pj - pi`` [m], its
+    reciprocal length [1/m] and the overlap [m]."""
     d = pj - pi
     dist2 = wp.dot(d, d)
     reach = ri + rj
     if dist2 >= reach * reach or dist2 <= _ZERO:
-        return 0, z, _ZERO, z, _ZERO, _ZERO
+        return 0, d, _ZERO, _ZERO
     # the overlap from the distance rounded as a square root is (it cancels: reach - dist ~ 1e-8 m against
     # 2.5e-3 m) and the normal from the reciprocal square root, both from one chain
     inv = rsqrt(dist2)
     delta = reach - sqrt_by(dist2, inv)
     if delta <= _ZERO:  # dist2 just under reach^2 whose root rounds to reach
+        return 0, d, _ZERO, _ZERO
+    return 1, d, inv, delta
+
+
+@wp.func
+def pair_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, pj: wp.vec3d, vj: wp.vec3d,
+                    wj: wp.vec3d, rj: wp.float64):
+    """The kinematics of the contact of particle i with particle j: whether they touch (1 or 0), the normal from i
+    to j, the overlap [m], the relative velocity of the contact point [m/s], and the lever arms [m] of i and j
+    (from each centre to the contact point)."""
+    touch, d, inv, delta = pair_overlap(pi, ri, pj, rj)
+    if touch == 0:
+        z = wp.vec3d(_ZERO, _ZERO, _ZERO)
         return 0, z, _ZERO, z, _ZERO, _ZERO
     n = d * inv
     ai = ri - _HALF * delta

@@ -85,52 +85,32 @@ def elastic_energy(delta: wp.float32, kn: wp.float32):
 
 # Roots of the law on CUDA from the float32 PTX approximations (~2^-22 relative, no slow path and so no branch
 # on the contact's chain); on the CPU the IEEE float32 operations.
-_RSQRT32 = """
+def _approx32(op: str, cpu: str) -> str:
+    """The native snippet of a float32 function of ``x``: the PTX ``op.approx.ftz.f32`` on CUDA, ``cpu`` on the CPU."""
+    return f"""
 #if defined(__CUDA_ARCH__)
 float r;
-asm("rsqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
+asm("{op}.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
 return r;
 #else
-return 1.0f / ::sqrtf(x);
+return {cpu};
 #endif
 """
 
 
-@wp.func_native(_RSQRT32)
+@wp.func_native(_approx32("rsqrt", "1.0f / ::sqrtf(x)"))
 def fast_rsqrt(x: wp.float32) -> wp.float32:
     """``1 / sqrt(x)`` in float32 (the PTX approximation on CUDA) for ``x`` in float32's normal range."""
     ...
 
 
-_SQRT32 = """
-#if defined(__CUDA_ARCH__)
-float r;
-asm("sqrt.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
-return r;
-#else
-return ::sqrtf(x);
-#endif
-"""
-
-
-@wp.func_native(_SQRT32)
+@wp.func_native(_approx32("sqrt", "::sqrtf(x)"))
 def fast_sqrt(x: wp.float32) -> wp.float32:
     """``sqrt(x)`` in float32 (the PTX approximation on CUDA) for ``x`` in float32's normal range or zero."""
     ...
 
 
-_RCP32 = """
-#if defined(__CUDA_ARCH__)
-float r;
-asm("rcp.approx.ftz.f32 %0, %1;" : "=f"(r) : "f"(x));
-return r;
-#else
-return 1.0f / x;
-#endif
-"""
-
-
-@wp.func_native(_RCP32)
+@wp.func_native(_approx32("rcp", "1.0f / x"))
 def fast_rcp(x: wp.float32) -> wp.float32:
     """``1 / x`` in float32 (the PTX approximation on CUDA) for ``|x|`` in float32's normal range."""
     ...
@@ -163,15 +143,9 @@ def pair_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3f, ri: wp.float64, pj
     :func:`pair_contact` forms them (separation, distance, overlap and ``vi - vj`` in float64; the normal, the lever
     arms and the relative velocity of the contact point then rounded to float32): ``(touch, normal, overlap,
     v_rel, arm_i, arm_j)``."""
-    z = wp.vec3f(_ZERO, _ZERO, _ZERO)
-    d = pj - pi
-    dist2 = wp.dot(d, d)
-    reach = ri + rj
-    if dist2 >= reach * reach or dist2 <= _ZERO64:
-        return 0, z, _ZERO, z, _ZERO, _ZERO
-    inv = contact.rsqrt(dist2)
-    delta = reach - contact.sqrt_by(dist2, inv)
-    if delta <= _ZERO64:
+    touch, d, inv, delta = contact.pair_overlap(pi, ri, pj, rj)
+    if touch == 0:
+        z = wp.vec3f(_ZERO, _ZERO, _ZERO)
         return 0, z, _ZERO, z, _ZERO, _ZERO
     n = to_f32(d * inv)
     d32 = wp.float32(delta)
