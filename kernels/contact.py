@@ -204,21 +204,34 @@ def pair_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, mi: 
 
 
 @wp.func
-def wall_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, normal: wp.vec3d, offset: wp.float64,
-                  w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64):
-    """The kinematics of the contact of a particle with one plane of its cell (see :func:`wall_contact_cs`):
-    whether they touch (1 or 0), the plane's normal (inertial axes, into the plane), the overlap [m], the
-    relative velocity of the contact point [m/s], the contact point relative to the cell centre [m], and the
-    gap [m] from the particle's centre to the plane (its lever arm)."""
+def wall_overlap(pi: wp.vec3d, ri: wp.float64, normal: wp.vec3d, offset: wp.float64, w: wp.float64, cs: wp.float64,
+                 sn: wp.float64, wd: wp.float64, thd: wp.float64):
+    """Whether a particle (centre [m], radius [m]) overlaps one plane of its cell (see :func:`wall_contact_cs`; 1 or
+    0), the plane's normal (inertial axes, into the plane), the overlap [m], the contact point relative to the cell
+    centre [m], the gap [m] from the particle's centre to the plane (its lever arm) and the wall's velocity at the
+    contact point [m/s]."""
     z = wp.vec3d(_ZERO, _ZERO, _ZERO)
     rel = pi - wp.vec3d(_ZERO, _ZERO, w)
     gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
     delta = ri - gap
     if delta <= _ZERO:
-        return 0, z, _ZERO, z, z, _ZERO
+        return 0, z, _ZERO, z, _ZERO, z
     n = rotate_x(normal, cs, sn)
     arm = rel + gap * n  # contact point relative to the cell centre
-    v_wall = wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
+    return 1, n, delta, arm, gap, wp.vec3d(_ZERO, -thd * arm[2], wd + thd * arm[1])
+
+
+@wp.func
+def wall_geometry(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3d, ri: wp.float64, normal: wp.vec3d, offset: wp.float64,
+                  w: wp.float64, cs: wp.float64, sn: wp.float64, wd: wp.float64, thd: wp.float64):
+    """The kinematics of the contact of a particle with one plane of its cell (:func:`wall_overlap`): whether they
+    touch (1 or 0), the plane's normal (inertial axes, into the plane), the overlap [m], the relative velocity of the
+    contact point [m/s], the contact point relative to the cell centre [m], and the gap [m] from the particle's
+    centre to the plane (its lever arm)."""
+    touch, n, delta, arm, gap, v_wall = wall_overlap(pi, ri, normal, offset, w, cs, sn, wd, thd)
+    if touch == 0:
+        z = wp.vec3d(_ZERO, _ZERO, _ZERO)
+        return 0, z, _ZERO, z, z, _ZERO
     return 1, n, delta, vi + wp.cross(gap * wi, n) - v_wall, arm, gap
 
 

@@ -1,6 +1,8 @@
 """Float32 contact arithmetic: the physics of :mod:`warpdamp.kernels.contact` with the contact laws
-evaluated in float32, for the precision measurement (``benchmarks/precision.py``,
-``tests/test_precision.py``). Not used by the solver unless a caller launches it.
+evaluated in float32: the per-particle kernel of the precision measurement (``benchmarks/precision.py``,
+``tests/test_precision.py``), and the law of the subcycled kernel with ``contact_precision = "float32"`` (its
+owner layout: :func:`pair_kinematics`, :func:`wall_kinematics`, :func:`contact_terms`, with the PTX approximate
+roots on CUDA).
 
 Precision split (what stays float64 and why):
 
@@ -161,15 +163,10 @@ def wall_kinematics(pi: wp.vec3d, vi: wp.vec3d, wi: wp.vec3f, ri: wp.float64, no
     law, as :func:`wall_contact_cs` forms them (gap, overlap, contact point, the wall's velocity there and
     ``vi - v_wall`` in float64; the normal, the relative velocity of the contact point and the lever arm then
     rounded to float32): ``(touch, normal, overlap, v_rel, contact point from the cell centre [m], lever arm)``."""
-    rel = pi - wp.vec3d(_ZERO64, _ZERO64, w)
-    gap = offset - wp.dot(normal, rotate_x(rel, cs, -sn))
-    delta = ri - gap
-    if delta <= _ZERO64:
+    touch, n64, delta, arm, gap, v_wall = contact.wall_overlap(pi, ri, normal, offset, w, cs, sn, wd, thd)
+    if touch == 0:
         z = wp.vec3f(_ZERO, _ZERO, _ZERO)
-        return 0, z, _ZERO, z, wp.vec3d(_ZERO64, _ZERO64, _ZERO64), _ZERO
-    n64 = rotate_x(normal, cs, sn)
-    arm = rel + gap * n64
-    v_wall = wp.vec3d(_ZERO64, -thd * arm[2], wd + thd * arm[1])
+        return 0, z, _ZERO, z, arm, _ZERO
     n = to_f32(n64)
     g = wp.float32(gap)
     return 1, n, wp.float32(delta), to_f32(vi - v_wall) + wp.cross(g * wi, n), arm, g
