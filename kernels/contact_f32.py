@@ -132,10 +132,10 @@ def pair_constants(kn_factor: wp.float32, alpha: wp.float32, ri: wp.float32, rj:
 
 @wp.func
 def wall_constants(kn_factor: wp.float32, alpha: wp.float32, ri: wp.float32, mi: wp.float32):
-    """:func:`pair_constants` of a particle against a plane: ``k = kn_factor sqrt(ri)`` (paper Eq. 19),
-    ``eta = alpha sqrt(mi k)``, ``m* = mi``."""
+    """The stiffness ``k = kn_factor sqrt(ri)`` [N m^-3/2] (paper Eq. 19) and the damping coefficient
+    ``eta = alpha sqrt(mi k)`` of a particle against a plane (its effective mass is its own, ``mi``), in float32."""
     kn = kn_factor * fast_sqrt(ri)
-    return kn, alpha * fast_sqrt(mi * kn), mi
+    return kn, alpha * fast_sqrt(mi * kn)
 
 
 @wp.func

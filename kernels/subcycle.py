@@ -1003,7 +1003,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             r032 = wp.float32(r0)
             m032 = wp.float32(m0)
             kn_c32, eta_c32, me_c32 = contact_f32.pair_constants(kpp32, a_pp32, r032, r032, m032, m032)
-            kn_wc32, eta_wc32, me_wc32 = contact_f32.wall_constants(kpw32, a_pw32, r032, m032)
+            kn_wc32, eta_wc32 = contact_f32.wall_constants(kpw32, a_pw32, r032, m032)
             if wp.static(clocks):
                 t_now = _clock()
                 ck0 = ck0 + (t_now - t_last)
@@ -1171,7 +1171,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                     kn_w = kn_wc32
                                     eta_w = eta_wc32
                                     if uniform == 0:
-                                        kn_w, eta_w, me_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
+                                        kn_w, eta_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
                                     if wp.static(serial):
