@@ -375,8 +375,28 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
         raise
     finally:
+        if status != "complete":
+            _salvage_acquisition(writer, model, c, psi_s)
         writer.close(status, summary)
     return RunResult(output, summary)
+
+
+def _salvage_acquisition(writer, model, c, psi_s):
+    """The acquisition of an interrupted run, from the samples it recorded, so that ``warpdamp frf`` reads
+    what was measured up to the interruption. Never raises: the run's own error is the one to report."""
+    try:
+        if "acquisition" in writer.f or "record" not in writer.f:
+            return
+        _write_acquisition(writer, model, c, psi_s)
+        if "acquisition" in writer.f:
+            t = writer.f["record/time"]
+            writer.f["acquisition"].attrs["note"] = (
+                f"made from the interrupted record, {float(t[0]):.6g} to {float(t[-1]):.6g} s")
+    except Exception as exc:  # noqa: BLE001
+        try:
+            writer.f.attrs["acquisition_note"] = f"no acquisition of the interrupted record: {exc}"
+        except Exception:  # noqa: BLE001
+            pass
 
 
 # [m/s] largest vertical ball speed at the end of the settle that still counts as a settled bed (measured:
@@ -755,24 +775,16 @@ def _record_bare_beam(writer, model, modal, c, psi_s):
 
 def _write_acquisition(writer, model, c, psi_s):
     """Interval-mean acceleration and force at the record rate, anti-aliased and resampled to the
-    acquisition rate (``/acquisition``)."""
-    from .post.acquisition import acquire
+    acquisition rate (``/acquisition``; :func:`warpdamp.post.acquisition.acquisition_from_record`)."""
+    from .post.acquisition import acquisition_from_record
 
-    fs_rec = float(writer.f["record"].attrs["sample_rate"])
-    t = writer.read_record("time")
-    if len(t) < 3:
-        return
-    v = writer.read_record("sensor_velocity")
-    imp = writer.read_record("drive_impulse")
-    acc = np.diff(v, axis=-1) * fs_rec
-    force = np.diff(imp, axis=-1) * fs_rec
-    t_mid = t[:-1] + 0.5 / fs_rec
-    fs_out = c["output"]["acquisition_rate"]
-    stacked = np.concatenate([force[:, None, :], acc], axis=1)
+    writer.f.flush()
     try:
-        a = acquire(t_mid, stacked, fs_rec, fs_out, settle_time=c["output"]["discard_time"])
+        a = acquisition_from_record(writer.f["record"], c["output"]["acquisition_rate"], c["output"]["discard_time"])
     except ValueError as exc:
         writer.f.attrs["acquisition_note"] = f"no acquisition: {exc}"
+        return
+    if a is None:
         return
     writer.static("acquisition", "time", a.t, "s")
     writer.static("acquisition", "force", a.data[:, 0], "N")

@@ -135,3 +135,20 @@ def acquire(t, channels, fs_in: float, fs_out: float = 5000.0, settle_time: floa
         # the last kept output sample must lie within the input record
         keep &= j * down <= (t.shape[-1] - 1) * up
     return Acquisition(t=t[0] + j[keep] / fs_out, data=y[..., keep], fs=float(fs_out))
+
+
+def acquisition_from_record(record, fs_out: float, discard_time: float) -> Acquisition | None:
+    """The virtual test's acquisition from a result's ``/record`` group (an ``h5py.Group``): the interval-mean
+    acceleration [m/s^2] (n_cases, n_sensors, n) and force [N] (n_cases, n) at the record rate (the differences
+    of the recorded sensor velocity and drive impulse over each sample interval), anti-aliased and resampled to
+    ``fs_out`` [Hz] by :func:`acquire`, the first ``discard_time`` [s] dropped. ``data[:, 0]`` is the force,
+    ``data[:, 1:]`` the accelerations. None when the record holds fewer than 3 samples; ValueError from
+    :func:`acquire` when it is too short for the filter."""
+    fs_rec = float(record.attrs["sample_rate"])
+    t = record["time"][()]
+    if len(t) < 3:
+        return None
+    acc = np.diff(record["sensor_velocity"][()], axis=-1) * fs_rec
+    force = np.diff(record["drive_impulse"][()], axis=-1) * fs_rec
+    stacked = np.concatenate([force[:, None, :], acc], axis=1)
+    return acquire(t[:-1] + 0.5 / fs_rec, stacked, fs_rec, fs_out, settle_time=discard_time)

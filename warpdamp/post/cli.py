@@ -107,6 +107,51 @@ def parse_bands(text):
     return bands
 
 
+def _acquisition_of_record(fh, path):
+    """A result without ``/acquisition`` (a run stopped before it wrote one, e.g. killed): the acquisition
+    made from its ``/record`` with the run's own ``output.discard_time`` and ``output.acquisition_rate``.
+    Returns ``(t [s], force [N] (n_cases, n), acceleration [m/s^2] (n_cases, n_sensors, n), fs [Hz])``."""
+    import tomllib
+
+    from ..config import load_config
+    from .acquisition import acquisition_from_record
+
+    rec = fh.get("record")
+    if rec is None or "time" not in rec or len(rec["time"]) < 3 or "sample_rate" not in rec.attrs:
+        raise ResultFileError(f"{path}: no /acquisition group and no record to make one from "
+                              "(was the run long enough to record?)")
+    try:
+        out = load_config(tomllib.loads(str(fh.attrs["config_toml"]))).data["output"]
+        a = acquisition_from_record(rec, out["acquisition_rate"], out["discard_time"])
+    except (KeyError, ValueError, tomllib.TOMLDecodeError, WarpdampError) as exc:
+        raise ResultFileError(f"{path}: no /acquisition group, and none could be made from its record: {exc}") \
+            from None
+    t = rec["time"]
+    print(f"note: {path.name} has no /acquisition (status: {fh.attrs.get('status', '?')}); made it from the record, "
+          f"{float(t[0]):.6g} to {float(t[-1]):.6g} s", file=sys.stderr)
+    return a.t, a.data[:, 0], a.data[:, 1:], a.fs
+
+
+def _acquisition_group(g, path):
+    """``(t, force, acceleration, fs)`` of a result's ``/acquisition`` group, units checked."""
+    for name in ("force", "acceleration"):
+        if name not in g:
+            raise ResultFileError(f"{path}: /acquisition/{name} is missing")
+    for name, want in (("force", "N"), ("acceleration", "m/s^2")):
+        u = g[name].attrs.get("units", want)
+        u = u.decode() if isinstance(u, bytes) else str(u)
+        if u not in (want, ""):
+            raise ResultFileError(f"{path}: /acquisition/{name} is in '{u}', expected '{want}'")
+    force, acc = g["force"][()], g["acceleration"][()]
+    fs = g.attrs.get("sample_rate")
+    t = g["time"][()] if "time" in g else None
+    if fs is None:
+        if t is None or len(t) < 2:
+            raise ResultFileError(f"{path}: /acquisition has neither a sample_rate attribute nor a time axis")
+        fs = 1.0 / float(np.median(np.diff(t)))
+    return t, force, acc, fs
+
+
 def read_acquisition(path):
     """``(t [s] (n,), force [N] (n_cases, n), acceleration [m/s^2] (n_cases, n_sensors, n), fs [Hz], names)``."""
     import h5py
@@ -120,26 +165,10 @@ def read_acquisition(path):
         raise ResultFileError(f"{path}: not an HDF5 file ({exc})") from None
     with fh:
         if "acquisition" not in fh:
-            raise ResultFileError(f"{path}: no /acquisition group (was the run long enough to record?)")
-        g = fh["acquisition"]
-        for name in ("force", "acceleration"):
-            if name not in g:
-                raise ResultFileError(f"{path}: /acquisition/{name} is missing")
-        for name, want in (("force", "N"), ("acceleration", "m/s^2")):
-            u = g[name].attrs.get("units", want)
-            u = u.decode() if isinstance(u, bytes) else str(u)
-            if u not in (want, ""):
-                raise ResultFileError(f"{path}: /acquisition/{name} is in '{u}', expected '{want}'")
-        force = np.atleast_2d(g["force"][()])
-        acc = g["acceleration"][()]
-        if acc.ndim == 2:
-            acc = acc[None]
-        fs = g.attrs.get("sample_rate")
-        t = g["time"][()] if "time" in g else None
-        if fs is None:
-            if t is None or len(t) < 2:
-                raise ResultFileError(f"{path}: /acquisition has neither a sample_rate attribute nor a time axis")
-            fs = 1.0 / float(np.median(np.diff(t)))
+            t, force, acc, fs = _acquisition_of_record(fh, path)
+        else:
+            t, force, acc, fs = _acquisition_group(fh["acquisition"], path)
+        force, acc = np.atleast_2d(force), (acc[None] if acc.ndim == 2 else acc)
         names = None
         if "sensors" in fh and "names" in fh["sensors"]:
             names = tuple(n.decode() if isinstance(n, bytes) else str(n) for n in fh["sensors/names"][()])

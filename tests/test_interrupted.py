@@ -1,0 +1,83 @@
+"""A run stopped mid-record keeps an acquisition of what it recorded, and ``warpdamp frf`` reads a result
+that has a record but no acquisition (a run killed before it wrote one) by making it from the record."""
+
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+import warpdamp
+from warpdamp.cli import main
+from warpdamp.post.cli import read_acquisition
+from warpdamp.recorder import ResultWriter
+
+# one cell of 4 balls, 30 ms at 20 kHz; the snapshots split the record into three blocks, so that an
+# interruption can fall between two of them. 30 ms is about the shortest record whose 5 kHz acquisition
+# keeps samples between the anti-alias filter's trimmed ends (~6 ms each).
+CFG = {"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 4},
+       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0},
+       "output": {"snapshots": [0.01, 0.02]}}
+
+
+@pytest.fixture(scope="module")
+def runs(device, tmp_path_factory):
+    """(complete result, result interrupted by Ctrl-C after the record passed 300 samples)."""
+    d = tmp_path_factory.mktemp("interrupted")
+    cfg = {**CFG, "run": {**CFG["run"], "device": device}}
+    full, cut = d / "full.h5", d / "cut.h5"
+    warpdamp.run(warpdamp.load_config(cfg), str(full), progress=False)
+    append = ResultWriter.append
+
+    def interrupting_append(self, time, *args, **kwargs):
+        if self.n > 300:
+            raise KeyboardInterrupt
+        return append(self, time, *args, **kwargs)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(ResultWriter, "append", interrupting_append)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(warpdamp.load_config(cfg), str(cut), progress=False)
+    finally:
+        mp.undo()
+    return full, cut
+
+
+def test_an_interrupted_run_keeps_the_acquisition_of_its_record(runs):
+    """The acquisition of the interrupted run is the complete run's over the time both recorded (the runs are
+    the same up to the interruption), ends where the record stopped, and says it was made from a cut record."""
+    full, cut = runs
+    with h5py.File(full) as f, h5py.File(cut) as g:
+        assert f.attrs["status"] == "complete" and g.attrs["status"].startswith("interrupted")
+        t_rec_cut = g["record/time"][()]
+        assert 300 < len(t_rec_cut) < len(f["record/time"]) - 100
+        ta, tb = f["acquisition/time"][()], g["acquisition/time"][()]
+        n = len(tb)
+        assert 5 < n < len(ta) - 10
+        assert np.array_equal(ta[:n], tb)
+        assert tb[-1] < t_rec_cut[-1]
+        a, b = f["acquisition/acceleration"][()], g["acquisition/acceleration"][()]
+        np.testing.assert_allclose(b, a[..., :n], rtol=0, atol=1e-9 * np.max(np.abs(a)))
+        np.testing.assert_allclose(g["acquisition/force"][()], f["acquisition/force"][:, :n], rtol=0,
+                                   atol=1e-9 * np.max(np.abs(f["acquisition/force"][()])))
+        assert "interrupted record" in g["acquisition"].attrs["note"]
+
+
+def test_frf_reads_a_result_without_acquisition_from_its_record(runs, tmp_path, capsys):
+    """A copy of the complete result with /acquisition deleted reads as the same acquisition (made from the
+    record with the run's own discard time and rate), with a note on stderr; ``warpdamp frf`` then runs."""
+    full, _ = runs
+    bare = tmp_path / "no_acquisition.h5"
+    shutil.copy(full, bare)
+    with h5py.File(bare, "r+") as fh:
+        del fh["acquisition"]
+    t0, f0, a0, fs0, names0 = read_acquisition(full)
+    t1, f1, a1, fs1, names1 = read_acquisition(bare)
+    assert "made it from the record" in capsys.readouterr().err
+    assert fs1 == fs0 and names1 == names0
+    assert np.array_equal(t1, t0) and np.array_equal(f1, f0) and np.array_equal(a1, a0)
+    # the record is too short for a 4 s block: frf gets past the missing group and refuses that by name
+    assert main(["frf", str(bare)]) == 2
+    err = capsys.readouterr().err
+    assert "made it from the record" in err and "shorter than a 4.0 s block" in err
