@@ -1,6 +1,5 @@
 """Mode tables: CSV and UFF 55/15 round trips, the pyuff sample files, mass-normalisation checks."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -1,7 +1,6 @@
 """Updating to the paper's bare-beam test (Table 2 frequencies and damping, Table 5 peaks at 1Z)."""
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -749,7 +749,6 @@ def _record_bare_beam(writer, model, modal, c, psi_s):
     impulse = np.concatenate([np.zeros((forces.shape[0], 1)), np.cumsum(mean_f, axis=-1) / fs], axis=-1)
     mass, om, zeta = modal.mass[None, :, None], modal.omega[None, :, None], modal.zeta[None, :, None]
     psi_e = modal.shape([c["drive"]["position"]])[0][None, :, None]
-    v_e = np.sum(psi_e * r.qd, axis=1)
     # the energy integrals by 3-point Gauss-Legendre quadrature on each interval of the drive grid, with the exact
     # response at the nodes: a relative error of ~(2 omega h)^6 / 2e6 for a mode of omega (the trapezoid rule on
     # the grid alone had ~(2 omega h)^2 / 12: a closure of 1.2e-2 with modes to 2.6 kHz on a 10 kHz grid)

@@ -191,7 +191,7 @@ def _validate_sweep(sweep: dict, base: dict) -> dict:
 
 
 def _cross_checks(c: dict):
-    p, cells = c["particles"], c["cells"]
+    p = c["particles"]
     if int(p["per_cell"]) != p["per_cell"]:
         raise ConfigError("particles.per_cell", f"must be a whole number, got {p['per_cell']!r}")
     L = float(c["beam"]["length"])
