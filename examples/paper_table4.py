@@ -68,7 +68,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="+", help="result files of 'warpdamp run'")
     ap.add_argument("--out", default="table4", help="output prefix [table4]")
-    ap.add_argument("--averages", type=int, default=None, help="use only this many Welch blocks (paper: 16)")
+    ap.add_argument("--averages", type=int, default=None,
+                    help="use at most this many Welch blocks (paper: 16) [all]; a shorter record uses all it holds")
     ap.add_argument("--reference", type=int, default=0, help="sensor index (paper: 1Z = 0) [0]")
     args = ap.parse_args(argv)
 
@@ -79,8 +80,11 @@ def main(argv=None) -> int:
             print(f"error: {path}: no such file", file=sys.stderr)
             return 2
         for c, (b, force, acc, fs, names, rec_s, status) in enumerate(_cases(path)):
-            frf = h1(force, acc, fs, block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names,
-                     n_averages=args.averages)
+            kw = dict(block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names)
+            try:
+                frf = h1(force, acc, fs, n_averages=args.averages, **kw)
+            except ValueError:  # a shorter record: all the blocks it holds (the table says how many)
+                frf = h1(force, acc, fs, **kw)
             H = frf.H[args.reference]
             label = f"{b} balls per cell ({path.name}, case {c})"
             curves.append((frf.f, H, label))
@@ -122,4 +126,10 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    from warpdamp.errors import WarpdampError
+
+    try:
+        raise SystemExit(main())
+    except (WarpdampError, ValueError, OSError) as exc:
+        print(f"paper_table4: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
