@@ -54,6 +54,8 @@ def _cases(path: Path):
 
     _, force, acc, fs, names = read_acquisition(path)
     with h5py.File(path, "r") as fh:
+        if "config_toml" not in fh.attrs:
+            raise ValueError(f"{path}: not a warpdamp result (it has no config_toml attribute)")
         config = load_config(tomllib.loads(str(fh.attrs["config_toml"])))
         status = str(fh.attrs.get("status", "?"))
     balls = [int(c["particles"]["per_cell"]) for c in case_configs(config)]
