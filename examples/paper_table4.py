@@ -79,7 +79,7 @@ def main(argv=None) -> int:
     for name in args.results:
         path = Path(name)
         if not path.is_file():
-            print(f"error: {path}: no such file", file=sys.stderr)
+            print(f"paper_table4: error: {path}: no such file", file=sys.stderr)
             return 2
         for c, (b, force, acc, fs, names, rec_s, status) in enumerate(_cases(path)):
             kw = dict(block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names)
