@@ -1,0 +1,62 @@
+"""The particle bed's apparent mass M(f) = F/a over a beam record, in the bands of the beam's modes.
+
+    python examples/results/apparent_mass.py RESULT.h5 [--case K]
+
+F is the total vertical force the particles put on the cells (``/cells/force_z`` [N]); a is the 1Z
+acceleration (the tip, where the cells are), the record's interval-mean acceleration. Both are cut to
+5 kHz, and M = S_aF / S_aa is estimated by Welch (Hann, 4 s blocks, 50 % overlap) after the first 1 s. The
+imaginary part is the dissipative part. In units of the particle mass m_p, it prints the mean of Re and
+Im over each band. It also prints the damping ratio that Im M adds to a mode whose mass-normalized shape
+is psi at the cells, dzeta = psi^2 Im(M) / 2 (from the modal equation with the bed as a complex mass at
+the tip). The band means are read as if the force, the acceleration and the shape all sat at 1Z.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+BANDS = ((40.0, 50.0), (235.0, 248.0), (565.0, 585.0), (820.0, 850.0))
+
+
+def main(argv=None) -> int:
+    import h5py
+    from scipy.signal import csd, resample_poly, welch
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("result")
+    ap.add_argument("--case", type=int, default=0)
+    args = ap.parse_args(argv)
+    with h5py.File(args.result, "r") as f:
+        fs = float(f["record"].attrs["sample_rate"])
+        force = f["cells/force_z"][args.case][1:]  # the sample at t = 0 has no interval before it
+        acc = np.diff(f["record/sensor_velocity"][args.case, 0]) * fs
+        mp = float(np.sum(f["particles/mass"][()][f["cells/case"][()][f["particles/cell"][()]] == args.case]))
+        psi = f["modal/psi_sensors"][0]  # 1Z, mass-normalized (m = 1 kg)
+        f_modes = f["modal/omega"][()] / (2 * np.pi)
+    down = int(round(fs / 5000.0))
+    a5, f5 = resample_poly(acc, 1, down), resample_poly(force, 1, down)
+    fs5, skip = fs / down, int(fs / down)
+    n = int(4 * fs5)
+    fr, s_aa = welch(a5[skip:], fs5, nperseg=n, noverlap=n // 2)
+    _, s_af = csd(a5[skip:], f5[skip:], fs5, nperseg=n, noverlap=n // 2)
+    m = s_af / s_aa
+    print(f"{args.result}, case {args.case}: particle mass m_p = {mp:.4g} kg")
+    print(f"{'band [Hz]':>14} {'Re M / m_p':>11} {'Im M / m_p':>11} {'mode f [Hz]':>12} {'psi(1Z)':>8} {'dzeta':>9}")
+    for lo, hi in BANDS:
+        i = (fr > lo) & (fr < hi)
+        k = int(np.argmin(np.abs(f_modes - 0.5 * (lo + hi))))
+        im = float(np.mean(m[i].imag))
+        print(f"{lo:6.0f}-{hi:<7.0f} {np.mean(m[i].real) / mp:11.3f} {im / mp:11.3f} {f_modes[k]:12.1f} "
+              f"{psi[k]:8.3f} {psi[k] ** 2 * im / 2:9.2e}")
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        raise SystemExit(main())
+    except (OSError, KeyError, ValueError) as exc:
+        print(f"apparent_mass: error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
