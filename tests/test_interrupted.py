@@ -81,3 +81,33 @@ def test_frf_reads_a_result_without_acquisition_from_its_record(runs, tmp_path, 
     assert main(["frf", str(bare)]) == 2
     err = capsys.readouterr().err
     assert "made it from the record" in err and "shorter than a 4.0 s block" in err
+
+
+def test_sigterm_stops_a_cli_run_with_its_status_and_acquisition(device, tmp_path, capsys):
+    """``warpdamp run`` stopped by SIGTERM (a scheduler's time limit) closes its file as Ctrl-C does: status
+    'interrupted: SIGTERM', the acquisition of what it recorded, exit code 130."""
+    import os
+    import signal
+
+    cfg = tmp_path / "cut.toml"
+    cfg.write_text('[cells]\nlayout = "list"\npositions = [0.84]\n[particles]\nper_cell = 4\n'
+                   f'[run]\nduration = 0.03\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\n'
+                   "[output]\nsnapshots = [0.01, 0.02]\n")
+    out = tmp_path / "cut.h5"
+    append, before = ResultWriter.append, signal.getsignal(signal.SIGTERM)
+
+    def terminating_append(self, time, *args, **kwargs):
+        if self.n > 300:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return append(self, time, *args, **kwargs)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(ResultWriter, "append", terminating_append)
+    try:
+        assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 130
+    finally:
+        mp.undo()
+    assert signal.getsignal(signal.SIGTERM) == before and "interrupted" in capsys.readouterr().err
+    with h5py.File(out) as f:
+        assert f.attrs["status"].startswith("interrupted: SIGTERM")
+        assert 300 < len(f["record/time"]) < 600 and len(f["acquisition/time"]) > 5

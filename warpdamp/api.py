@@ -368,8 +368,8 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
                   "is complete", file=sys.stderr)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
-    except KeyboardInterrupt:
-        status = "interrupted: keyboard interrupt (the record so far is kept)"
+    except KeyboardInterrupt as exc:
+        status = f"interrupted: {exc or 'keyboard interrupt'} (the record so far is kept)"
         raise
     except Exception as exc:
         status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"

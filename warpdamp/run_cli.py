@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import signal
 
 
 def register(sub):
@@ -16,6 +18,25 @@ def register(sub):
     p.set_defaults(func=_run)
 
 
+@contextlib.contextmanager
+def _sigterm_as_interrupt():
+    """SIGTERM (a batch scheduler's time limit, ``kill``) stops the run as Ctrl-C does, so that the result
+    file is closed with its status and the acquisition of what was recorded, instead of left half-written."""
+
+    def stop(signum, frame):
+        raise KeyboardInterrupt("SIGTERM")
+
+    try:
+        previous = signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread: leave the signal alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def _run(args) -> int:
     from .api import run
     from .config import load_config
@@ -26,7 +47,8 @@ def _run(args) -> int:
     if args.no_cuda_graph:
         overrides["run"]["cuda_graph"] = False
     config = load_config(args.config, overrides=overrides)
-    result = run(config, args.output, progress=not args.quiet, device=args.device)
+    with _sigterm_as_interrupt():
+        result = run(config, args.output, progress=not args.quiet, device=args.device)
     s = result.summary
     print(f"wrote {result.path}")
     print(f"  cases {len(s['cases'])}, cells {s['n_cells']}, particles {s['n_particles']}, modes {s['n_modes']}")
