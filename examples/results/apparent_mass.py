@@ -6,9 +6,9 @@ F is the total vertical force the particles put on the cells (``/cells/force_z``
 acceleration (the tip, where the cells are), the record's interval-mean acceleration. Both are cut to
 5 kHz, and M = S_aF / S_aa is estimated by Welch (Hann, 4 s blocks, 50 % overlap) after the first 1 s. The
 imaginary part is the dissipative part. In units of the particle mass m_p, it prints the mean of Re and
-Im over each band. It also prints the damping ratio that Im M adds to a mode whose mass-normalized shape
-is psi at the cells, dzeta = psi^2 Im(M) / 2 (from the modal equation with the bed as a complex mass at
-the tip). The band means are read as if the force, the acceleration and the shape all sat at 1Z.
+Im over each band. It also prints the damping ratio that Im M adds to a mode of modal mass m_k and shape
+psi at the cells, dzeta = psi^2 Im(M) / (2 m_k) (from the modal equation with the bed as a complex mass at
+the tip; the updated modes' masses are not all 1 kg). The band means are read as if the force, the acceleration and the shape all sat at 1Z.
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ def main(argv=None) -> int:
         force = f["cells/force_z"][args.case][1:]  # the sample at t = 0 has no interval before it
         acc = np.diff(f["record/sensor_velocity"][args.case, 0]) * fs
         mp = float(np.sum(f["particles/mass"][()][f["cells/case"][()][f["particles/cell"][()]] == args.case]))
-        psi = f["modal/psi_sensors"][0]  # 1Z, mass-normalized (m = 1 kg)
+        psi = f["modal/psi_sensors"][0]  # 1Z, in the model's units (modal masses /modal/mass)
+        m_modal = f["modal/mass"][()]
         f_modes = f["modal/omega"][()] / (2 * np.pi)
     down = int(round(fs / 5000.0))
     a5, f5 = resample_poly(acc, 1, down), resample_poly(force, 1, down)
@@ -44,13 +45,14 @@ def main(argv=None) -> int:
     _, s_af = csd(a5[skip:], f5[skip:], fs5, nperseg=n, noverlap=n // 2)
     m = s_af / s_aa
     print(f"{args.result}, case {args.case}: particle mass m_p = {mp:.4g} kg")
-    print(f"{'band [Hz]':>14} {'Re M / m_p':>11} {'Im M / m_p':>11} {'mode f [Hz]':>12} {'psi(1Z)':>8} {'dzeta':>9}")
+    print(f"{'band [Hz]':>14} {'Re M / m_p':>11} {'Im M / m_p':>11} {'mode f [Hz]':>12} {'m_k [kg]':>9} "
+          f"{'psi(1Z)':>8} {'dzeta':>9}")
     for lo, hi in BANDS:
         i = (fr > lo) & (fr < hi)
         k = int(np.argmin(np.abs(f_modes - 0.5 * (lo + hi))))
         im = float(np.mean(m[i].imag))
         print(f"{lo:6.0f}-{hi:<7.0f} {np.mean(m[i].real) / mp:11.3f} {im / mp:11.3f} {f_modes[k]:12.1f} "
-              f"{psi[k]:8.3f} {psi[k] ** 2 * im / 2:9.2e}")
+              f"{m_modal[k]:9.4f} {psi[k]:8.3f} {psi[k] ** 2 * im / (2 * m_modal[k]):9.2e}")
     return 0
 
 
