@@ -44,19 +44,17 @@ BANDS = ((25.0, 120.0), (150.0, 400.0), (450.0, 700.0), (700.0, 1000.0))
 def _cases(path: Path):
     """Per case of a result: (balls per cell, force [N], acceleration [m/s^2], sample rate [Hz], sensor names,
     record length [s], the run's status)."""
-    import tomllib
-
     import h5py
 
-    from warpdamp import load_config
     from warpdamp.api import case_configs
+    from warpdamp.config import stored_config
     from warpdamp.post.cli import read_acquisition
 
     _, force, acc, fs, names = read_acquisition(path)
     with h5py.File(path, "r") as fh:
         if "config_toml" not in fh.attrs:
             raise ValueError(f"{path}: not a warpdamp result (it has no config_toml attribute)")
-        config = load_config(tomllib.loads(str(fh.attrs["config_toml"])))
+        config = stored_config(fh.attrs)
         status = str(fh.attrs.get("status", "?"))
     balls = [int(c["particles"]["per_cell"]) for c in case_configs(config)]
     return [(balls[c], force[c], acc[c], fs, names, force.shape[1] / fs, status) for c in range(force.shape[0])]

@@ -357,7 +357,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         bar.close()
         solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
         summary["max_sinking_m"] = _max_sinking(writer, model, state)
-        _write_acquisition(writer, model, c, psi_s)
+        _write_acquisition(writer, c)
         # last, once the results are written: it only reads them, and its own failure fails no finished record
         try:
             summary["energy_closure"] = _energy_check(writer, model)
@@ -376,18 +376,18 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         raise
     finally:
         if status != "complete":
-            _salvage_acquisition(writer, model, c, psi_s)
+            _salvage_acquisition(writer, c)
         writer.close(status, summary)
     return RunResult(output, summary)
 
 
-def _salvage_acquisition(writer, model, c, psi_s):
+def _salvage_acquisition(writer, c):
     """The acquisition of an interrupted run, from the samples it recorded, so that ``warpdamp frf`` reads
     what was measured up to the interruption. Never raises: the run's own error is the one to report."""
     try:
         if "acquisition" in writer.f or "record" not in writer.f:
             return
-        _write_acquisition(writer, model, c, psi_s)
+        _write_acquisition(writer, c)
         if "acquisition" in writer.f:
             t = writer.f["record/time"]
             writer.f["acquisition"].attrs["note"] = (
@@ -772,7 +772,7 @@ def _record_bare_beam(writer, model, modal, c, psi_s):
     writer.f["record"].attrs["sample_rate"] = fs
 
 
-def _write_acquisition(writer, model, c, psi_s):
+def _write_acquisition(writer, c):
     """Interval-mean acceleration and force at the record rate, anti-aliased and resampled to the
     acquisition rate (``/acquisition``; :func:`warpdamp.post.acquisition.acquisition_from_record`)."""
     from .post.acquisition import acquisition_from_record

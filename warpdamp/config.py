@@ -258,6 +258,13 @@ def load_config(source=None, overrides: dict | None = None) -> Config:
     return Config(validate(raw), name)
 
 
+def stored_config(attrs) -> Config:
+    """The config a result was run with, from its root attributes (``config_toml``, written by
+    :class:`warpdamp.recorder.ResultWriter`). KeyError when the file has none."""
+    toml = attrs["config_toml"]
+    return load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()))
+
+
 def _toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"

@@ -113,7 +113,7 @@ def _acquisition_of_record(fh, path):
     Returns ``(t [s], force [N] (n_cases, n), acceleration [m/s^2] (n_cases, n_sensors, n), fs [Hz])``."""
     import tomllib
 
-    from ..config import load_config
+    from ..config import stored_config
     from .acquisition import acquisition_from_record
 
     rec = fh.get("record")
@@ -121,7 +121,7 @@ def _acquisition_of_record(fh, path):
         raise ResultFileError(f"{path}: no /acquisition group and no record to make one from "
                               "(was the run long enough to record?)")
     try:
-        out = load_config(tomllib.loads(str(fh.attrs["config_toml"]))).data["output"]
+        out = stored_config(fh.attrs).data["output"]
         a = acquisition_from_record(rec, out["acquisition_rate"], out["discard_time"])
     except (KeyError, ValueError, tomllib.TOMLDecodeError, WarpdampError) as exc:
         raise ResultFileError(f"{path}: no /acquisition group, and none could be made from its record: {exc}") \

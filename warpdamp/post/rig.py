@@ -164,17 +164,14 @@ def rig_parameters(path, case: int = 0) -> dict:
     resolves ``rig.acceleration``); the frequency and gravity from the stored config (``config_toml``,
     with the ``[sweep]`` applied to case ``k``).
     """
-    import tomllib
-
     import h5py
 
     from ..api import case_configs
-    from ..config import load_config
+    from ..config import stored_config
 
     with h5py.File(path, "r") as f:
-        toml = f.attrs["config_toml"]
+        cfg = stored_config(f.attrs)
         summary = json.loads(f.attrs["summary_json"]) if "summary_json" in f.attrs else {}
-    cfg = load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()))
     cases = case_configs(cfg)
     if not 0 <= case < len(cases):
         raise ValueError(f"case {case} is not in the result (it has {len(cases)} cases)")
