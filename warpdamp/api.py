@@ -20,14 +20,22 @@ class RunResult:
     summary: dict = field(default_factory=dict)
 
 
-def case_configs(config: Config) -> list[dict]:
-    """One config dict per case: the ``[sweep]`` lists applied one value at a time."""
+def case_indices(config: Config, selected: bool = True) -> list[int]:
+    """The sweep indices of the cases a run simulates: ``run.cases`` (in order), or every case of the sweep
+    (also with ``selected=False``)."""
+    sweep = config.data["sweep"]
+    every = list(range(len(next(iter(sweep.values()))) if sweep else 1))
+    return (list(config.data["run"]["cases"]) or every) if selected else every
+
+
+def case_configs(config: Config, selected: bool = True) -> list[dict]:
+    """One config dict per case a run simulates (:func:`case_indices`; with ``selected=False`` every case of
+    the sweep): the ``[sweep]`` lists applied one value at a time."""
     sweep = config.data["sweep"]
     if not sweep:
         return [config.data]
-    n = len(next(iter(sweep.values())))
     out = []
-    for k in range(n):
+    for k in case_indices(config, selected):
         c = copy.deepcopy(config.data)
         for name, values in sweep.items():
             section, _, key = name.partition(".")
@@ -128,7 +136,9 @@ def build(config: Config, device: str | None = None):
     shape = cell_shape(base["cells"])
     builder = ModelBuilder(shape, modal.n_modes)
     infos = []
-    for k, c in enumerate(case_configs(config)):
+    # k is the case's index in the whole sweep, so that a case run alone (run.cases) fills its cells as it
+    # would among all the others
+    for k, c in zip(case_indices(config), case_configs(config)):
         p, ct, w = c["particles"], c["contact"], c["walls"]
         contact = ContactParameters(p["youngs_modulus"], p["poisson"], w["youngs_modulus"], w["poisson"],
                                     ct["restitution_pp"], ct["restitution_pw"], ct["friction_pp"], ct["friction_pw"],
@@ -139,7 +149,7 @@ def build(config: Config, device: str | None = None):
         r = float(p["radius"])
         mass = float(p["density"]) * 4.0 / 3.0 * np.pi * r**3
         particles = [(fill_cell(shape, r, n, rng), np.full(n, r), np.full(n, mass)) for _ in range(len(xy))]
-        info = {"cells": len(xy), "particles_per_cell": n, "particle_mass": mass,
+        info = {"sweep_index": k, "cells": len(xy), "particles_per_cell": n, "particle_mass": mass,
                 "total_particle_mass": mass * n * len(xy)}
         if c["rig"]["enabled"]:
             rg = c["rig"]
@@ -332,7 +342,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         writer.static("particles", "fill_fraction", ff, "-", definition="packed-bed height / cell height")
         writer.static("particles", "initial_positions", state.particle_q.numpy()[: model.n_particles], "m")
         writer.f["particles"].attrs["initial_cell_heave"] = state.cell_kin.numpy()[: max(model.n_cells, 1), 0]
-        bare = model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
+        # decided over the whole sweep, so that a case run alone (run.cases) is recorded as among the others
+        bare = (model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
+                and all(int(cc["particles"]["per_cell"]) == 0 and not cc["rig"]["enabled"]
+                        for cc in case_configs(config, selected=False)))
         if run_c["coupling"] == "subcycle" and not bare:
             from .solver import SolverSubcycle
 
@@ -469,7 +482,7 @@ def _max_sinking(writer, model, state) -> list:
     Under the paper's random drive the bed fluidizes and rearranges, so balls of a settled start sink by
     millimetres; whether the start was settled is :func:`_settle_check`'s question."""
     if model.n_particles == 0:
-        return []
+        return [0.0] * model.n_cases  # one per case, as with particles (the merge joins them by case)
     h = model.host
     z0 = writer.f["particles/initial_positions"][:, 2]
     kin0 = writer.f["particles"].attrs["initial_cell_heave"]

@@ -99,6 +99,7 @@ SCHEMA = {
         "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per particle, a power of 2 up to 32 (0: automatic)
         "contact_precision": ("float64", ("float64", "float32")),  # coupling "subcycle": contact-law arithmetic
         "contact_layout": ("auto", ("auto", "items", "owner")),  # coupling "subcycle": the particle kernel's contact work
+        "cases": ([], None),  # [-] indices of the [sweep]'s cases to run (empty: all), e.g. one per CPU process
     },
     "output": {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
@@ -180,6 +181,8 @@ def _validate_sweep(sweep: dict, base: dict) -> dict:
         section, _, key = name.partition(".")
         if section not in SCHEMA or key not in SCHEMA[section]:
             raise ConfigError(f"sweep.{name}", "must name a key as \"section.key\" (beam keys cannot be swept)")
+        if name == "run.cases":
+            raise ConfigError("sweep.run.cases", "selects the sweep's cases and cannot be swept itself")
         if not isinstance(values, list) or not values:
             raise ConfigError(f"sweep.{name}", "must be a non-empty list")
         if n is not None and len(values) != n:
@@ -232,6 +235,13 @@ def _cross_checks(c: dict):
                           f"{f_top:g} Hz without aliasing (needs at least twice that)")
     if c["cells"]["layout"] == "list" and not c["cells"]["positions"]:
         raise ConfigError("cells.positions", "layout \"list\" needs a list of cell positions")
+    n_cases = len(next(iter(c["sweep"].values()))) if c["sweep"] else 1
+    cases = run["cases"]
+    if not isinstance(cases, list) or any(isinstance(k, bool) or not isinstance(k, int) for k in cases):
+        raise ConfigError("run.cases", f"must be a list of case indices (whole numbers), got {cases!r}")
+    if any(not 0 <= k < n_cases for k in cases) or len(set(cases)) != len(cases):
+        raise ConfigError("run.cases", f"must list distinct case indices in [0, {n_cases - 1}] (the config has "
+                          f"{n_cases} case{'s' * (n_cases > 1)}), got {cases!r}")
     for t in c["output"]["snapshots"]:
         if not 0.0 <= float(t) <= run["duration"]:
             raise ConfigError("output.snapshots", f"snapshot time {t} s lies outside the record [0, {run['duration']}] s")

@@ -13,6 +13,8 @@ def register(sub):
     p.add_argument("-o", "--output", default="result.h5", help="result file (HDF5) [result.h5]")
     p.add_argument("--device", help="Warp device (cpu, cuda:0), overriding run.device")
     p.add_argument("--duration", type=float, help="record length [s], overriding run.duration")
+    p.add_argument("--cases", help="run only these cases of the [sweep], e.g. '0,2' (run.cases; one CPU process "
+                   "per case uses more cores, and 'warpdamp merge' joins the results)")
     p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -37,6 +39,15 @@ def _sigterm_as_interrupt():
         signal.signal(signal.SIGTERM, previous)
 
 
+def _case_list(text: str) -> list[int]:
+    from .errors import ConfigError
+
+    try:
+        return [int(k) for k in text.split(",")]
+    except ValueError:
+        raise ConfigError("--cases", f"must be case indices separated by commas, e.g. '0,2', got {text!r}") from None
+
+
 def _run(args) -> int:
     from .api import run
     from .config import load_config
@@ -44,6 +55,8 @@ def _run(args) -> int:
     overrides = {"run": {}}
     if args.duration:
         overrides["run"]["duration"] = args.duration
+    if args.cases:
+        overrides["run"]["cases"] = _case_list(args.cases)
     if args.no_cuda_graph:
         overrides["run"]["cuda_graph"] = False
     config = load_config(args.config, overrides=overrides)

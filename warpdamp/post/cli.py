@@ -43,6 +43,11 @@ def register(sub):
     c.add_argument("--out", help="output prefix [next to the simulation: <stem>_compare]")
     c.set_defaults(func=_compare_command)
 
+    m = sub.add_parser("merge", help="join results of one sweep's cases run apart (run --cases) into one file")
+    m.add_argument("parts", nargs="+", help="result files (HDF5) of one config, differing only in run.cases")
+    m.add_argument("-o", "--output", required=True, help="merged result file (HDF5)")
+    m.set_defaults(func=_merge_command)
+
     r = sub.add_parser("rig", help="damper-cell characterization of a rig result: effective mass, loss factor")
     r.add_argument("result", help="result file (HDF5) of a run with [rig] enabled")
     r.add_argument("--periods", type=int, help="whole periods at the end of the record to analyse [last half]")
@@ -72,6 +77,21 @@ def _rig_command(args) -> int:
         m = rc.effective_mass
         print(f"{k:>4} {rc.gamma:>7.3f} {abs(m):>11.4g} {m.real:>11.4g} {m.imag:>11.4g} {rc.loss_factor:>11.4g} "
               f"{rc.dissipated_power:>10.4g} {rc.periods:>7d}")
+    return 0
+
+
+def _merge_command(args) -> int:
+    import json
+
+    import h5py
+
+    from .merge import merge_results
+
+    out = merge_results(args.parts, args.output)
+    with h5py.File(out, "r") as f:
+        parts = json.loads(f.attrs["merged_from"])
+        n = int(f["cells/force_z"].shape[0])
+    print(f"wrote {out}: {n} cases from {len(parts)} files")
     return 0
 
 

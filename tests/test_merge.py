@@ -1,0 +1,124 @@
+"""A sweep's cases run apart (``run.cases``, one process each) and joined by ``warpdamp merge`` give the file
+the whole sweep gives as one batch; parts that are not one sweep's complete cases are refused."""
+
+import json
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+import warpdamp
+from warpdamp.cli import main
+from warpdamp.config import stored_config
+from warpdamp.errors import ConfigError
+from warpdamp.post.cli import read_acquisition
+from warpdamp.post.merge import MergeError, merge_results
+
+# two cells, 30 ms at 20 kHz; the middle case has no particles (a bare beam among particle cases is still
+# integrated by RK4 as the batch does, not by the exact linear response), the last a different count
+CFG = {"cells": {"layout": "list", "positions": [0.83, 0.84]}, "particles": {"per_cell": 3},
+       "sweep": {"particles.per_cell": [3, 0, 4]},
+       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0}}
+
+
+def _config(device, **run):
+    return warpdamp.load_config({**CFG, "run": {**CFG["run"], "device": device, **run}})
+
+
+@pytest.fixture(scope="module")
+def parts(device, tmp_path_factory):
+    """(the batch of all three cases, case 1 alone, cases 2 and 0 together)."""
+    d = tmp_path_factory.mktemp("merge")
+    paths = d / "batch.h5", d / "part_1.h5", d / "part_20.h5"
+    for path, cases in zip(paths, ([], [1], [2, 0])):
+        warpdamp.run(_config(device, cases=cases), str(path), progress=False)
+    return paths
+
+
+def _datasets(f):
+    names = []
+    f.visititems(lambda name, obj: names.append(name) if hasattr(obj, "shape") else None)
+    return sorted(names)
+
+
+def test_merged_parts_are_the_batch(parts, device, tmp_path):
+    batch, one, two = parts
+    out = tmp_path / "merged.h5"
+    assert main(["merge", str(one), str(two), "-o", str(out)]) == 0
+    with h5py.File(batch, "r") as a, h5py.File(out, "r") as b:
+        assert _datasets(a) == _datasets(b)
+        static = ("cells/", "particles/", "modal/", "sensors/", "drive/", "record/time", "acquisition/time")
+        for name in _datasets(a):
+            x, y = a[name][()], b[name][()]
+            assert x.shape == y.shape, name
+            if device == "cpu" or name.startswith(static):
+                # the CPU runs a case's arithmetic alike alone and in a batch; CUDA packs a batch differently
+                assert np.array_equal(x, y), name
+            assert dict(a[name].attrs) == dict(b[name].attrs), name
+        for group in ("particles", "energy", "record", "acquisition"):
+            for key, value in a[group].attrs.items():
+                if device == "cpu" or (group, key) != ("energy", "closure"):
+                    assert np.array_equal(np.asarray(value), np.asarray(b[group].attrs[key])), (group, key)
+        assert b.attrs["config_toml"] == a.attrs["config_toml"]  # the whole sweep, run.cases = []
+        for key in a.attrs:
+            if key.startswith("warning_case_"):
+                assert b.attrs[key] == a.attrs[key]  # renumbered to the sweep, message included
+        sa, sb = json.loads(a.attrs["summary_json"]), json.loads(b.attrs["summary_json"])
+        assert [c["sweep_index"] for c in sb["cases"]] == [0, 1, 2]
+        assert sb["cases"] == sa["cases"] and sb["n_particles"] == sa["n_particles"] == 14
+        assert sb["fill_fraction"] == sa["fill_fraction"]
+        assert [p["cases"] for p in json.loads(b.attrs["merged_from"])] == [[1], [2, 0]]
+        assert "method" not in b["record"].attrs  # case 1 alone was integrated as in the batch
+    # the merged file is a result the post-processing reads
+    _, force, acc, fs, _ = read_acquisition(out)
+    assert force.shape[0] == 3 and np.all(force[1] == force[0])  # one drive realization for the whole sweep
+
+
+def test_a_subset_is_named_in_its_config(parts, tmp_path):
+    _, one, two = parts
+    out = tmp_path / "two.h5"
+    merge_results([two], out)
+    with h5py.File(out, "r") as f:
+        assert stored_config(f.attrs).data["run"]["cases"] == [0, 2]
+        assert f["cells/case"][()].tolist() == [0, 0, 1, 1]
+        assert f["particles/cell"][()].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3]
+
+
+def test_parts_that_are_not_one_sweep_are_refused(parts, device, tmp_path):
+    batch, one, two = parts
+    with pytest.raises(MergeError, match="case 1 of the sweep is in both"):
+        merge_results([batch, one], tmp_path / "a.h5")
+    cut = tmp_path / "cut.h5"
+    shutil.copy(one, cut)
+    with h5py.File(cut, "a") as f:
+        f.attrs["status"] = "interrupted: SIGTERM (the record so far is kept)"
+    with pytest.raises(MergeError, match="only complete records"):
+        merge_results([cut, two], tmp_path / "b.h5")
+    other = tmp_path / "other.h5"
+    warpdamp.run(_config(device, cases=[1], seed=2), str(other), progress=False)
+    with pytest.raises(MergeError, match="differs .* in more than run.cases"):
+        merge_results([other, two], tmp_path / "c.h5")
+    extra = tmp_path / "extra.h5"
+    shutil.copy(one, extra)
+    with h5py.File(extra, "a") as f:
+        f["record/extra"] = np.zeros(3)
+    with pytest.raises(MergeError, match="other datasets"):
+        merge_results([extra, two], tmp_path / "d.h5")
+    with pytest.raises(MergeError, match="is one of the inputs"):
+        merge_results([one, two], one)
+    assert not (tmp_path / "b.h5").exists() and not (tmp_path / "d.h5").exists()
+
+
+@pytest.mark.parametrize("cases, match", [([3], r"in \[0, 2\]"), ([1, 1], "distinct"), ([0.5], "whole numbers"),
+                                          ("0", "list")])
+def test_bad_case_selection(cases, match):
+    with pytest.raises(ConfigError, match=match):
+        warpdamp.load_config({**CFG, "run": {"cases": cases}})
+
+
+def test_case_selection_cli_errors(capsys):
+    assert main(["run", "--cases", "0,x", "-o", "never.h5"]) == 2
+    assert "--cases" in capsys.readouterr().err
+    with pytest.raises(ConfigError, match="cannot be swept"):
+        warpdamp.load_config({"sweep": {"run.cases": [[0], [1]]}})
