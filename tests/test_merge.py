@@ -122,3 +122,23 @@ def test_case_selection_cli_errors(capsys):
     assert "--cases" in capsys.readouterr().err
     with pytest.raises(ConfigError, match="cannot be swept"):
         warpdamp.load_config({"sweep": {"run.cases": [[0], [1]]}})
+
+
+def test_workers_run_the_sweep_as_the_batch(parts, device, tmp_path, capsys):
+    """``warpdamp run --workers 2`` (CPU parts in two processes, merged) writes the batch's datasets."""
+    if device != "cpu":
+        pytest.skip("--workers is for the CPU")
+    batch = parts[0]
+    cfg = tmp_path / "sweep.toml"
+    cfg.write_text(_config(device).to_toml())
+    out = tmp_path / "workers.h5"
+    assert main(["run", str(cfg), "--workers", "2", "-o", str(out)]) == 0
+    assert "in 2 parts" in capsys.readouterr().out
+    assert not (tmp_path / ".workers.h5.parts").exists()  # the parts are removed once merged
+    with h5py.File(batch, "r") as a, h5py.File(out, "r") as b:
+        assert _datasets(a) == _datasets(b)
+        for name in _datasets(a):
+            assert np.array_equal(a[name][()], b[name][()]), name
+        assert [p["cases"] for p in json.loads(b.attrs["merged_from"])] == [[0, 2], [1]]
+    assert main(["run", str(cfg), "--workers", "2", "--device", "cuda:0", "-o", str(out)]) == 2
+    assert "--workers" in capsys.readouterr().err

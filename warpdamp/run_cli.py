@@ -15,6 +15,8 @@ def register(sub):
     p.add_argument("--duration", type=float, help="record length [s], overriding run.duration")
     p.add_argument("--cases", help="run only these cases of the [sweep], e.g. '0,2' (run.cases; one CPU process "
                    "per case uses more cores, and 'warpdamp merge' joins the results)")
+    p.add_argument("--workers", type=int, default=1, help="on the CPU, run the sweep's cases in this many "
+                   "processes (one core each) and merge their results [1]")
     p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_run)
@@ -60,17 +62,48 @@ def _run(args) -> int:
     if args.no_cuda_graph:
         overrides["run"]["cuda_graph"] = False
     config = load_config(args.config, overrides=overrides)
+    if args.workers != 1:
+        return _run_workers(args, config)
     with _sigterm_as_interrupt():
         result = run(config, args.output, progress=not args.quiet, device=args.device)
-    s = result.summary
-    print(f"wrote {result.path}")
+    _print_summary(result.path, result.summary, args.quiet)
+    return 0
+
+
+def _run_workers(args, config) -> int:
+    import h5py
+
+    from .api import case_indices
+    from .errors import ConfigError
+    from .workers import run_parts
+
+    device = args.device or config.data["run"]["device"]
+    if args.workers < 1:
+        raise ConfigError("--workers", f"must be at least 1, got {args.workers}")
+    if device != "cpu":
+        raise ConfigError("--workers", f"is for the CPU (Warp runs a CPU launch on one core); on {device} a "
+                          "sweep runs as one batch: leave --workers out")
+    cli = [f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
+    with _sigterm_as_interrupt():
+        out, _ = run_parts(args.config, cli, case_indices(config), args.workers, args.output,
+                           progress=not args.quiet)
+    with h5py.File(out, "r") as f:
+        _print_summary(out, json.loads(f.attrs["summary_json"]), args.quiet)
+    return 0
+
+
+def _print_summary(path, s: dict, quiet: bool):
+    print(f"wrote {path}")
     print(f"  cases {len(s['cases'])}, cells {s['n_cells']}, particles {s['n_particles']}, modes {s['n_modes']}")
     print("  fill fraction " + ", ".join(f"{f:.3f}" for f in s["fill_fraction"]))
-    print(f"  record: {s['steps']} steps in {s['record_wall_s']:.1f} s wall "
-          f"({s['wall_s_per_simulated_s']:.3g} wall-s per simulated s)")
+    if "parts" in s:  # merged from parts run side by side: each part's own wall
+        walls = ", ".join(f"{p.get('record_wall_s', float('nan')):.1f}" for p in s["parts"])
+        print(f"  record: {s.get('steps', '?')} steps in {len(s['parts'])} parts, record walls {walls} s")
+    else:
+        print(f"  record: {s['steps']} steps in {s['record_wall_s']:.1f} s wall "
+              f"({s['wall_s_per_simulated_s']:.3g} wall-s per simulated s)")
     closure = [c for c in s.get("energy_closure", []) if c is not None]
     if closure:
         print(f"  energy ledger closes to {max(closure):.2g} of the work put in (worst case)")
-    if args.quiet:
+    if quiet:
         print(json.dumps(s))
-    return 0

@@ -1,0 +1,124 @@
+"""A sweep on a multi-core CPU: ``warpdamp run STUDY.toml --workers N``.
+
+Warp's CPU backend runs a launch on one thread, so one batch uses one core. This runs the sweep's cases in
+``N`` ``warpdamp run --cases`` processes, shows one progress line for all of them (the slowest part's ETA),
+and joins the parts with :func:`warpdamp.post.merge.merge_results` into the file the batch would have written.
+Parts are written beside the output in ``.<output>.parts/``; they are removed once merged, and kept (with
+the reason) when a part fails or the run is stopped (Ctrl-C or SIGTERM reach every part, which then close
+their files with their acquisitions, as a single run does).
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from .errors import WarpdampError
+
+_PROGRESS = re.compile(r"t = ([0-9.]+)/([0-9.]+) s.*ETA (\S+)")
+
+
+class WorkersError(WarpdampError):
+    """A part of a parallel sweep that failed or was stopped; its files are kept."""
+
+
+def split_cases(cases: list[int], workers: int) -> list[list[int]]:
+    """Cases dealt round-robin to at most ``workers`` parts (neighbouring cases, often alike in cost, apart)."""
+    n = max(1, min(int(workers), len(cases)))
+    return [cases[i::n] for i in range(n)]
+
+
+def _seconds(eta: str) -> float:
+    try:
+        h, m, s = (int(x) for x in eta.split(":"))
+    except ValueError:
+        return float("inf")
+    return 3600.0 * h + 60.0 * m + s
+
+
+def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], workers: int, output,
+              progress: bool = True, stream=None) -> tuple[Path, list[Path]]:
+    """Run ``cases`` in ``workers`` processes (``warpdamp run CONFIG CLI_ARGS --cases ...``), then merge them into
+    ``output``. Returns (output, the part files, removed)."""
+    from .post.merge import merge_results
+
+    stream = stream or sys.stderr
+    output = Path(output)
+    parts_dir = output.with_name(f".{output.name}.parts")
+    shutil.rmtree(parts_dir, ignore_errors=True)
+    parts_dir.mkdir(parents=True)
+    groups = split_cases(cases, workers)
+    parts = [parts_dir / f"part_{i}.h5" for i in range(len(groups))]
+    state = [{"t": 0.0, "total": 0.0, "eta": float("inf"), "tail": []} for _ in groups]
+    procs = []
+    for group, part, st in zip(groups, parts, state):
+        cmd = [sys.executable, "-m", "warpdamp.cli", "run", *([config_arg] if config_arg else []), *cli_args,
+               "--cases", ",".join(str(k) for k in group), "-o", str(part)]
+        # a session of its own: a terminal's Ctrl-C reaches this process only, which stops each part once
+        p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, bufsize=1,
+                             start_new_session=True)
+        threading.Thread(target=_read, args=(p.stderr, st, stream, group), daemon=True).start()
+        procs.append(p)
+    try:
+        while any(p.poll() is None for p in procs):
+            if progress:
+                _show(state, groups, stream)
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        for p in procs:
+            if p.poll() is None:
+                p.terminate()  # SIGTERM: each part closes its file with its acquisition
+        for p in procs:
+            p.wait()
+        raise WorkersError(f"stopped; the parts so far are kept in {parts_dir}") from None
+    if progress:
+        _show(state, groups, stream)
+        stream.write("\n")
+    time.sleep(0.1)  # the readers' last lines
+    failed = [(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
+    if failed:
+        g, rc, st = failed[0]
+        tail = " | ".join(line for line in st["tail"][-3:] if line)
+        raise WorkersError(f"the part of cases {g} failed (exit {rc}): {tail or 'no message'}; "
+                           f"the parts are kept in {parts_dir}")
+    merge_results(parts, output)
+    shutil.rmtree(parts_dir, ignore_errors=True)
+    return output, parts
+
+
+def _read(pipe, st, stream, group):
+    """A part's stderr: its progress line (``\\r``-separated) into ``st``; warnings passed on, a case named by
+    its index in the sweep (a part numbers its cases from 0)."""
+    buf = ""
+    for chunk in iter(lambda: pipe.read(256), ""):
+        buf += chunk
+        *lines, buf = re.split(r"[\r\n]", buf)
+        for line in lines:
+            m = _PROGRESS.search(line)
+            if m:
+                st["t"], st["total"], st["eta"] = float(m.group(1)), float(m.group(2)), _seconds(m.group(3))
+            elif line.strip():
+                st["tail"].append(line.strip())
+                if line.startswith("warpdamp: warning"):
+                    line = re.sub(r"^warpdamp: warning: case (\d+):",
+                                  lambda m: f"warpdamp: warning: case {group[int(m.group(1))]}:"
+                                  if int(m.group(1)) < len(group) else m.group(0), line)
+                    stream.write(f"\n{line}\n")
+
+
+def _show(state, groups, stream):
+    from .progress import _fmt
+
+    done = sum(s["t"] for s in state)
+    total = sum(s["total"] for s in state) or 1.0
+    frac = min(done / total, 1.0)
+    bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+    eta = max(s["eta"] for s in state)
+    stream.write(f"\r[{bar}] {len(groups)} parts, {sum(len(g) for g in groups)} cases: "
+                 f"{100 * frac:5.1f} % of simulated time  ETA {_fmt(eta)}")
+    stream.flush()
