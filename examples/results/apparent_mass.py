@@ -21,19 +21,17 @@ import numpy as np
 BANDS = ((40.0, 50.0), (235.0, 248.0), (565.0, 585.0), (820.0, 850.0))
 
 
-def main(argv=None) -> int:
+def apparent_mass(path, case: int = 0, bands=BANDS) -> tuple[float, list[dict]]:
+    """(particle mass m_p [kg], one row per band: ``lo``, ``hi`` [Hz], ``re``, ``im`` (band means of M [kg]),
+    ``f_mode`` [Hz], ``m_k`` [kg] and ``psi`` (the mode nearest the band's centre) and ``dzeta`` [-])."""
     import h5py
     from scipy.signal import csd, resample_poly, welch
 
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("result")
-    ap.add_argument("--case", type=int, default=0)
-    args = ap.parse_args(argv)
-    with h5py.File(args.result, "r") as f:
+    with h5py.File(path, "r") as f:
         fs = float(f["record"].attrs["sample_rate"])
-        force = f["cells/force_z"][args.case][1:]  # the sample at t = 0 has no interval before it
-        acc = np.diff(f["record/sensor_velocity"][args.case, 0]) * fs
-        mp = float(np.sum(f["particles/mass"][()][f["cells/case"][()][f["particles/cell"][()]] == args.case]))
+        force = f["cells/force_z"][case][1:]  # the sample at t = 0 has no interval before it
+        acc = np.diff(f["record/sensor_velocity"][case, 0]) * fs
+        mp = float(np.sum(f["particles/mass"][()][f["cells/case"][()][f["particles/cell"][()]] == case]))
         psi = f["modal/psi_sensors"][0]  # 1Z, in the model's units (modal masses /modal/mass)
         m_modal = f["modal/mass"][()]
         f_modes = f["modal/omega"][()] / (2 * np.pi)
@@ -44,15 +42,28 @@ def main(argv=None) -> int:
     fr, s_aa = welch(a5[skip:], fs5, nperseg=n, noverlap=n // 2)
     _, s_af = csd(a5[skip:], f5[skip:], fs5, nperseg=n, noverlap=n // 2)
     m = s_af / s_aa
-    print(f"{args.result}, case {args.case}: particle mass m_p = {mp:.4g} kg")
-    print(f"{'band [Hz]':>14} {'Re M / m_p':>11} {'Im M / m_p':>11} {'mode f [Hz]':>12} {'m_k [kg]':>9} "
-          f"{'psi(1Z)':>8} {'dzeta':>9}")
-    for lo, hi in BANDS:
+    rows = []
+    for lo, hi in bands:
         i = (fr > lo) & (fr < hi)
         k = int(np.argmin(np.abs(f_modes - 0.5 * (lo + hi))))
         im = float(np.mean(m[i].imag))
-        print(f"{lo:6.0f}-{hi:<7.0f} {np.mean(m[i].real) / mp:11.3f} {im / mp:11.3f} {f_modes[k]:12.1f} "
-              f"{m_modal[k]:9.4f} {psi[k]:8.3f} {psi[k] ** 2 * im / (2 * m_modal[k]):9.2e}")
+        rows.append({"lo": lo, "hi": hi, "re": float(np.mean(m[i].real)), "im": im, "f_mode": float(f_modes[k]),
+                     "m_k": float(m_modal[k]), "psi": float(psi[k]), "dzeta": psi[k] ** 2 * im / (2 * m_modal[k])})
+    return mp, rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("result")
+    ap.add_argument("--case", type=int, default=0)
+    args = ap.parse_args(argv)
+    mp, rows = apparent_mass(args.result, args.case)
+    print(f"{args.result}, case {args.case}: particle mass m_p = {mp:.4g} kg")
+    print(f"{'band [Hz]':>14} {'Re M / m_p':>11} {'Im M / m_p':>11} {'mode f [Hz]':>12} {'m_k [kg]':>9} "
+          f"{'psi(1Z)':>8} {'dzeta':>9}")
+    for r in rows:
+        print(f"{r['lo']:6.0f}-{r['hi']:<7.0f} {r['re'] / mp:11.3f} {r['im'] / mp:11.3f} {r['f_mode']:12.1f} "
+              f"{r['m_k']:9.4f} {r['psi']:8.3f} {r['dzeta']:9.2e}")
     return 0
 
 
