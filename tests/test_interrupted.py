@@ -83,31 +83,50 @@ def test_frf_reads_a_result_without_acquisition_from_its_record(runs, tmp_path, 
     assert "made it from the record" in err and "shorter than a 4.0 s block" in err
 
 
-def test_sigterm_stops_a_cli_run_with_its_status_and_acquisition(device, tmp_path, capsys):
-    """``warpdamp run`` stopped by SIGTERM (a scheduler's time limit) closes its file as Ctrl-C does: status
-    'interrupted: SIGTERM', the acquisition of what it recorded, exit code 130."""
-    import os
+def test_sigterm_stops_a_cli_run_with_its_status_and_acquisition(device, tmp_path):
+    """``warpdamp run`` stopped by SIGTERM (a scheduler's time limit), sent from outside as a scheduler does,
+    closes its file as Ctrl-C does: status 'interrupted: SIGTERM', the acquisition of what it recorded, exit
+    code 130."""
+    import re
     import signal
+    import subprocess
+    import sys
 
     cfg = tmp_path / "cut.toml"
     cfg.write_text('[cells]\nlayout = "list"\npositions = [0.84]\n[particles]\nper_cell = 4\n'
-                   f'[run]\nduration = 0.03\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\n'
-                   "[output]\nsnapshots = [0.01, 0.02]\n")
+                   f'[run]\nduration = 5.0\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\n')
     out = tmp_path / "cut.h5"
-    append, before = ResultWriter.append, signal.getsignal(signal.SIGTERM)
-
-    def terminating_append(self, time, *args, **kwargs):
-        if self.n > 300:
-            os.kill(os.getpid(), signal.SIGTERM)
-        return append(self, time, *args, **kwargs)
-
-    mp = pytest.MonkeyPatch()
-    mp.setattr(ResultWriter, "append", terminating_append)
+    p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "-o", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
-        assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 130
+        seen, buf = 0.0, ""
+        while seen < 0.05:  # 48 ms of record: room for the acquisition's filter ends
+            chunk = p.stderr.read(64)
+            assert chunk, f"the run ended before it was stopped: {buf[-300:]}"
+            buf += chunk
+            times = re.findall(r"record t = ([0-9.]+)/", buf)
+            seen = float(times[-1]) if times else 0.0
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
     finally:
-        mp.undo()
-    assert signal.getsignal(signal.SIGTERM) == before and "interrupted" in capsys.readouterr().err
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130 and "interrupted" in err
     with h5py.File(out) as f:
         assert f.attrs["status"].startswith("interrupted: SIGTERM")
-        assert 300 < len(f["record/time"]) < 600 and len(f["acquisition/time"]) > 5
+        assert 0.045 < f["record/time"][-1] < 4.9 and len(f["acquisition/time"]) > 5
+
+
+def test_sigterm_handler_is_restored():
+    """The run's SIGTERM handler is in place only while the run is, also when the run raises."""
+    import signal
+
+    from warpdamp.run_cli import _sigterm_as_interrupt
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+        with _sigterm_as_interrupt():
+            handler = signal.getsignal(signal.SIGTERM)
+            assert handler is not before and callable(handler)
+            handler(signal.SIGTERM, None)  # what a SIGTERM does inside the run
+    assert signal.getsignal(signal.SIGTERM) == before
