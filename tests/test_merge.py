@@ -142,3 +142,42 @@ def test_workers_run_the_sweep_as_the_batch(parts, device, tmp_path, capsys):
         assert [p["cases"] for p in json.loads(b.attrs["merged_from"])] == [[0, 2], [1]]
     assert main(["run", str(cfg), "--workers", "2", "--device", "cuda:0", "-o", str(out)]) == 2
     assert "--workers" in capsys.readouterr().err
+
+
+def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
+    """SIGTERM to ``warpdamp run --workers 2`` stops both parts, which close their files as a stopped run
+    does; the parts are kept, not merged, and the exit code is 130."""
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    if device != "cpu":
+        pytest.skip("--workers is for the CPU")
+    cfg = tmp_path / "long.toml"
+    cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 4]},
+                                         "run": {**CFG["run"], "duration": 5.0, "coupling": "subcycle"}}).to_toml())
+    out = tmp_path / "long.h5"
+    p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "--workers", "2", "-o", str(out)],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        done, buf = 0.0, ""
+        while done < 1.2:  # % of the simulated time of both parts: ~60 ms of record each
+            chunk = p.stderr.read(64)
+            assert chunk, f"the run ended before it was stopped: {buf[-300:]}"
+            buf += chunk
+            seen = re.findall(r"([0-9.]+) % of simulated time", buf)
+            done = float(seen[-1]) if seen else 0.0
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=120)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130 and "kept in" in err
+    assert not out.exists()
+    parts = sorted((tmp_path / ".long.h5.parts").glob("part_*.h5"))
+    assert len(parts) == 2
+    for part in parts:
+        with h5py.File(part) as f:
+            assert f.attrs["status"].startswith("interrupted: SIGTERM")
+            assert len(f["acquisition/time"]) > 5

@@ -75,7 +75,9 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
                 p.terminate()  # SIGTERM: each part closes its file with its acquisition
         for p in procs:
             p.wait()
-        raise WorkersError(f"stopped; the parts so far are kept in {parts_dir}") from None
+        stream.write(f"\nwarpdamp: stopped; each part closed its file with what it recorded, kept in {parts_dir}"
+                     " (not merged: the records are incomplete)\n")
+        raise
     if progress:
         _show(state, groups, stream)
         stream.write("\n")
