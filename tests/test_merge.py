@@ -181,3 +181,12 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
         with h5py.File(part) as f:
             assert f.attrs["status"].startswith("interrupted: SIGTERM")
             assert len(f["acquisition/time"]) > 5
+
+
+def test_cases_are_labelled_by_their_sweep_values(parts):
+    from warpdamp.post.cli import case_labels
+
+    batch, one, two = parts
+    assert case_labels(two, 2) == ["case 2: particles.per_cell = 4", "case 0: particles.per_cell = 3"]
+    assert case_labels(batch, 3)[1] == "case 1: particles.per_cell = 0"
+    assert case_labels(batch, 2) == ["case 0", "case 1"]  # not the file's cases: plain indices

@@ -282,15 +282,16 @@ def _frf_command(args) -> int:
           f"H1 {args.kind} [{_units(args.kind)}], Welch: Hann, {args.block:g} s blocks, {100 * args.overlap:g} % "
           f"overlap, {frfs[min(frfs)].n_averages} averages, {1 / args.block:g} Hz lines, {fs:g} S/s; "
           f"reference sensor {names[args.reference] if args.reference < len(names) else args.reference}.", ""]
+    labels = case_labels(result, len(force))
     for c, frf in frfs.items():
         rows, _ = _mode_rows(args, frf, args.reference)
-        md.append(mode_table_markdown(rows, units=frf.units, title=f"case {c}"))
+        md.append(mode_table_markdown(rows, units=frf.units, title=labels[c]))
     md_path = Path(f"{prefix}_modes.md")
     md_path.write_text("\n".join(md))
-    png = plot_frfs([(frf.f, frf.H[args.reference], f"case {c}") for c, frf in frfs.items()], f"{prefix}_frf.png",
+    png = plot_frfs([(frf.f, frf.H[args.reference], labels[c]) for c, frf in frfs.items()], f"{prefix}_frf.png",
                     f_range=(0.0, args.fmax), units=_units(args.kind),
                     title=f"{result.name}: {names[args.reference]}",
-                    coherence=[(frf.f, frf.coherence[args.reference], f"case {c}") for c, frf in frfs.items()])
+                    coherence=[(frf.f, frf.coherence[args.reference], labels[c]) for c, frf in frfs.items()])
     print(f"wrote {h5_path}\nwrote {md_path}\nwrote {png}")
     if args.uff:
         for k, (c, frf) in enumerate(frfs.items()):
@@ -298,6 +299,27 @@ def _frf_command(args) -> int:
                           description=f"warpdamp {result.name} case {c}")
         print(f"wrote {args.uff}")
     return 0
+
+
+def case_labels(path, n_cases: int) -> list[str]:
+    """A label per case of a result: ``case K`` and, for a sweep, its values (``case 1: particles.per_cell =
+    6``), K the case's index in the sweep (which is the file's index unless the run chose cases, run.cases)."""
+    import h5py
+
+    from ..api import case_indices
+    from ..config import stored_config
+
+    try:
+        with h5py.File(path, "r") as fh:
+            config = stored_config(fh.attrs)
+    except (OSError, KeyError, WarpdampError):
+        return [f"case {c}" for c in range(n_cases)]
+    sweep, index = config.data["sweep"], case_indices(config)
+    if len(index) != n_cases:
+        return [f"case {c}" for c in range(n_cases)]
+    return [f"case {k}" + (": " + ", ".join(f"{name} = {values[k]:g}" if isinstance(values[k], (int, float))
+                                            else f"{name} = {values[k]}" for name, values in sweep.items())
+                           if sweep else "") for k in index]
 
 
 def _load_any(path, args, case: int):
