@@ -19,7 +19,7 @@ from warpdamp.post.merge import MergeError, merge_results
 # integrated by RK4 as the batch does, not by the exact linear response), the last a different count
 CFG = {"cells": {"layout": "list", "positions": [0.83, 0.84]}, "particles": {"per_cell": 3},
        "sweep": {"particles.per_cell": [3, 0, 4]},
-       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0}}
+       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0}, "output": {"snapshots": [0.01]}}
 
 
 def _config(device, **run):
@@ -105,6 +105,12 @@ def test_parts_that_are_not_one_sweep_are_refused(parts, device, tmp_path):
         f["record/extra"] = np.zeros(3)
     with pytest.raises(MergeError, match="other datasets"):
         merge_results([extra, two], tmp_path / "d.h5")
+    old = tmp_path / "old.h5"
+    shutil.copy(one, old)
+    with h5py.File(old, "a") as f:
+        f.attrs["warpdamp_version"] = "0.0.1"
+    with pytest.raises(MergeError, match="only parts of one version"):
+        merge_results([old, two], tmp_path / "e.h5")
     with pytest.raises(MergeError, match="is one of the inputs"):
         merge_results([one, two], one)
     assert not (tmp_path / "b.h5").exists() and not (tmp_path / "d.h5").exists()

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..api import case_indices
+from ..config import stored_config
 from ..errors import WarpdampError
 
 #: datasets every part must hold identically (the beam, the sensors, the time axes)
@@ -39,9 +41,6 @@ class MergeError(WarpdampError):
 
 
 def _part_cases(path, f) -> list[int]:
-    from ..api import case_indices
-    from ..config import stored_config
-
     try:
         return case_indices(stored_config(f.attrs))
     except KeyError:
@@ -49,8 +48,6 @@ def _part_cases(path, f) -> list[int]:
 
 
 def _sweep_config_text(f, cases: list[int], every: list[int]) -> str:
-    from ..config import stored_config
-
     config = stored_config(f.attrs)
     config.data["run"]["cases"] = [] if cases == every else list(cases)
     return config.to_toml()
@@ -79,9 +76,6 @@ def merge_results(inputs, output) -> Path:
     in sweep order. Every part must be a complete record of the same length. Returns the output path."""
     import h5py
 
-    from ..api import case_indices
-    from ..config import stored_config
-
     paths = [Path(p) for p in inputs]
     if not paths:
         raise MergeError("no result files to merge")
@@ -97,23 +91,25 @@ def merge_results(inputs, output) -> Path:
                 files.append(h5py.File(p, "r"))
             except OSError as exc:
                 raise MergeError(f"{p}: not an HDF5 file ({exc})") from None
-        return _merge(paths, files, output, case_indices, stored_config)
+        return _merge(paths, files, output)
     finally:
         for f in files:
             f.close()
 
 
-def _merge(paths, files, output, case_indices, stored_config) -> Path:
-
+def _merge(paths, files, output) -> Path:
     first = files[0]
-    base = _comparable_config(first, paths[0], stored_config)
+    base = _comparable_config(first, paths[0])
     every = case_indices(stored_config(first.attrs), selected=False)
     order = []  # (sweep index, part, case within the part)
     for i, (p, f) in enumerate(zip(paths, files)):
         status = str(f.attrs.get("status", ""))
         if status != "complete":
             raise MergeError(f"{p}: its status is {status!r}; only complete records can be joined")
-        if _comparable_config(f, p, stored_config) != base:
+        if f.attrs.get("warpdamp_version") != first.attrs.get("warpdamp_version"):
+            raise MergeError(f"{p}: written by warpdamp {f.attrs.get('warpdamp_version')}, {paths[0]} by "
+                             f"{first.attrs.get('warpdamp_version')}; only parts of one version are joined")
+        if _comparable_config(f, p) != base:
             raise MergeError(f"{p}: its config differs from {paths[0]}'s in more than run.cases; only the "
                              "cases of one sweep can be joined")
         order += [(k, i, j) for j, k in enumerate(_part_cases(p, f))]
@@ -202,7 +198,7 @@ def _write(tmp, paths, files, names, order, cell_rows, particle_rows, particle_c
         a["status"] = "complete"
 
 
-def _comparable_config(f, path, stored_config) -> str:
+def _comparable_config(f, path) -> str:
     try:
         config = stored_config(f.attrs)
     except KeyError:
