@@ -137,8 +137,12 @@ def _merge(paths, files, output) -> Path:
         particle_rows.append((i, np.flatnonzero(np.isin(particle_cell[i], cells_ij))))
     tmp = output.with_name(output.name + ".part")
     try:
+        output.parent.mkdir(parents=True, exist_ok=True)
         _write(tmp, paths, files, names, order, cell_rows, particle_rows, particle_cell, summaries, n_cells,
                cases, every)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise MergeError(f"cannot write {output}: {exc}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
