@@ -183,6 +183,9 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
     assert not out.exists()
     parts = sorted((tmp_path / ".long.h5.parts").glob("part_*.h5"))
     assert len(parts) == 2
+    # a new run to the same output does not overwrite them
+    assert main(["run", str(cfg), "--workers", "2", "-o", str(out)]) == 2
+    assert sorted((tmp_path / ".long.h5.parts").glob("part_*.h5")) == parts
     for part in parts:
         with h5py.File(part) as f:
             assert f.attrs["status"].startswith("interrupted: SIGTERM")

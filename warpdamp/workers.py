@@ -50,8 +50,10 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
     stream = stream or sys.stderr
     output = Path(output)
     parts_dir = output.with_name(f".{output.name}.parts")
-    shutil.rmtree(parts_dir, ignore_errors=True)
-    parts_dir.mkdir(parents=True)
+    if parts_dir.exists() and any(parts_dir.iterdir()):  # an earlier stopped run's parts: never overwritten
+        raise WorkersError(f"{parts_dir} holds the parts of an earlier run of {output.name}; keep them elsewhere or "
+                           "remove them first")
+    parts_dir.mkdir(parents=True, exist_ok=True)
     groups = split_cases(cases, workers)
     parts = [parts_dir / f"part_{i}.h5" for i in range(len(groups))]
     state = [{"t": 0.0, "total": 0.0, "eta": float("inf"), "tail": []} for _ in groups]
