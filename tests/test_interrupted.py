@@ -94,7 +94,7 @@ def test_sigterm_stops_a_cli_run_with_its_status_and_acquisition(device, tmp_pat
 
     cfg = tmp_path / "cut.toml"
     cfg.write_text('[cells]\nlayout = "list"\npositions = [0.84]\n[particles]\nper_cell = 4\n'
-                   f'[run]\nduration = 5.0\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\n')
+                   f'[run]\nduration = 5.0\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\ncoupling = "subcycle"\n')
     out = tmp_path / "cut.h5"
     p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "-o", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)

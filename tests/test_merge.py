@@ -19,7 +19,8 @@ from warpdamp.post.merge import MergeError, merge_results
 # integrated by RK4 as the batch does, not by the exact linear response), the last a different count
 CFG = {"cells": {"layout": "list", "positions": [0.83, 0.84]}, "particles": {"per_cell": 3},
        "sweep": {"particles.per_cell": [3, 0, 4]},
-       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0}, "output": {"snapshots": [0.01]}}
+       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0, "coupling": "subcycle"},
+       "output": {"snapshots": [0.01]}}
 
 
 def _config(device, **run):
@@ -162,7 +163,7 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
         pytest.skip("--workers is for the CPU")
     cfg = tmp_path / "long.toml"
     cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 4]},
-                                         "run": {**CFG["run"], "duration": 5.0, "coupling": "subcycle"}}).to_toml())
+                                         "run": {**CFG["run"], "duration": 5.0}}).to_toml())
     out = tmp_path / "long.h5"
     p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "--workers", "2", "-o", str(out)],
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
