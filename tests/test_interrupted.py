@@ -11,6 +11,7 @@ import warpdamp
 from warpdamp.cli import main
 from warpdamp.post.cli import read_acquisition
 from warpdamp.recorder import ResultWriter
+from stopping import run_and_terminate
 
 # one cell of 4 balls, 30 ms at 20 kHz; the snapshots split the record into three blocks, so that an
 # interruption can fall between two of them. 30 ms is about the shortest record whose 5 kHz acquisition
@@ -87,31 +88,13 @@ def test_sigterm_stops_a_cli_run_with_its_status_and_acquisition(device, tmp_pat
     """``warpdamp run`` stopped by SIGTERM (a scheduler's time limit), sent from outside as a scheduler does,
     closes its file as Ctrl-C does: status 'interrupted: SIGTERM', the acquisition of what it recorded, exit
     code 130."""
-    import re
-    import signal
-    import subprocess
-    import sys
-
     cfg = tmp_path / "cut.toml"
     cfg.write_text('[cells]\nlayout = "list"\npositions = [0.84]\n[particles]\nper_cell = 4\n'
                    f'[run]\nduration = 5.0\nsettle_time = 0.002\nrecord_rate = 20000.0\ndevice = "{device}"\ncoupling = "subcycle"\n')
     out = tmp_path / "cut.h5"
-    p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "-o", str(out)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        seen, buf = 0.0, ""
-        while seen < 0.05:  # 48 ms of record: room for the acquisition's filter ends
-            chunk = p.stderr.read(64)
-            assert chunk, f"the run ended before it was stopped: {buf[-300:]}"
-            buf += chunk
-            times = re.findall(r"record t = ([0-9.]+)/", buf)
-            seen = float(times[-1]) if times else 0.0
-        p.send_signal(signal.SIGTERM)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 130 and "interrupted" in err
+    # 48 ms of record: room for the acquisition's filter ends
+    rc, err = run_and_terminate(["run", cfg, "-o", out], r"record t = ([0-9.]+)/", 0.05)
+    assert rc == 130 and "interrupted" in err
     with h5py.File(out) as f:
         assert f.attrs["status"].startswith("interrupted: SIGTERM")
         assert 0.045 < f["record/time"][-1] < 4.9 and len(f["acquisition/time"]) > 5

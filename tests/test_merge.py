@@ -14,6 +14,7 @@ from warpdamp.config import stored_config
 from warpdamp.errors import ConfigError
 from warpdamp.post.cli import read_acquisition
 from warpdamp.post.merge import MergeError, merge_results
+from stopping import run_and_terminate
 
 # two cells, 30 ms at 20 kHz; the middle case has no particles (a bare beam among particle cases is still
 # integrated by RK4 as the batch does, not by the exact linear response), the last a different count
@@ -154,33 +155,15 @@ def test_workers_run_the_sweep_as_the_batch(parts, device, tmp_path, capsys):
 def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
     """SIGTERM to ``warpdamp run --workers 2`` stops both parts, which close their files as a stopped run
     does; the parts are kept, not merged, and the exit code is 130."""
-    import re
-    import signal
-    import subprocess
-    import sys
-
     if device != "cpu":
         pytest.skip("--workers is for the CPU")
     cfg = tmp_path / "long.toml"
     cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 4]},
                                          "run": {**CFG["run"], "duration": 5.0}}).to_toml())
     out = tmp_path / "long.h5"
-    p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", "run", str(cfg), "--workers", "2", "-o", str(out)],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
-        done, buf = 0.0, ""
-        while done < 1.2:  # % of the simulated time of both parts: ~60 ms of record each
-            chunk = p.stderr.read(64)
-            assert chunk, f"the run ended before it was stopped: {buf[-300:]}"
-            buf += chunk
-            seen = re.findall(r"([0-9.]+) % of simulated time", buf)
-            done = float(seen[-1]) if seen else 0.0
-        p.send_signal(signal.SIGTERM)
-        _, err = p.communicate(timeout=120)
-    finally:
-        if p.poll() is None:
-            p.kill()
-    assert p.returncode == 130 and "kept in" in err
+    # % of the simulated time of both parts: ~60 ms of record each
+    rc, err = run_and_terminate(["run", cfg, "--workers", "2", "-o", out], r"([0-9.]+) % of simulated time", 1.2)
+    assert rc == 130 and "kept in" in err
     assert not out.exists()
     parts = sorted((tmp_path / ".long.h5.parts").glob("part_*.h5"))
     assert len(parts) == 2

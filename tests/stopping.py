@@ -1,0 +1,28 @@
+"""Stopping a ``warpdamp`` command from outside, as a batch scheduler does: SIGTERM once its progress line
+shows it far enough along."""
+
+import re
+import signal
+import subprocess
+import sys
+
+
+def run_and_terminate(args, progress: str, at: float, timeout: float = 120.0):
+    """Run ``python -m warpdamp.cli ARGS``; once the last number ``progress`` (a regex with one group) reads on
+    its stderr reaches ``at``, send SIGTERM. Returns (exit code, the rest of stderr)."""
+    p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", *map(str, args)], stdout=subprocess.DEVNULL,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        seen, buf = 0.0, ""
+        while seen < at:
+            chunk = p.stderr.read(64)
+            assert chunk, f"the run ended before it was stopped: {buf[-300:]}"
+            buf += chunk
+            found = re.findall(progress, buf)
+            seen = float(found[-1]) if found else 0.0
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=timeout)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    return p.returncode, err
