@@ -87,35 +87,31 @@ def test_a_subset_is_named_in_its_config(parts, tmp_path):
         assert f["particles/cell"][()].tolist() == [0, 0, 0, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3]
 
 
+def _altered(part, path, edit):
+    """A copy of ``part`` at ``path`` with ``edit(h5py.File)`` applied."""
+    shutil.copy(part, path)
+    with h5py.File(path, "a") as f:
+        edit(f)
+    return path
+
+
 def test_parts_that_are_not_one_sweep_are_refused(parts, device, tmp_path):
     batch, one, two = parts
     with pytest.raises(MergeError, match="case 1 of the sweep is in both"):
         merge_results([batch, one], tmp_path / "a.h5")
-    cut = tmp_path / "cut.h5"
-    shutil.copy(one, cut)
-    with h5py.File(cut, "a") as f:
-        f.attrs["status"] = "interrupted: SIGTERM (the record so far is kept)"
-    with pytest.raises(MergeError, match="only complete records"):
-        merge_results([cut, two], tmp_path / "b.h5")
     other = tmp_path / "other.h5"
     warpdamp.run(_config(device, cases=[1], seed=2), str(other), progress=False)
     with pytest.raises(MergeError, match="differs .* in more than run.cases"):
         merge_results([other, two], tmp_path / "c.h5")
-    extra = tmp_path / "extra.h5"
-    shutil.copy(one, extra)
-    with h5py.File(extra, "a") as f:
-        f["record/extra"] = np.zeros(3)
-    with pytest.raises(MergeError, match="other datasets"):
-        merge_results([extra, two], tmp_path / "d.h5")
-    old = tmp_path / "old.h5"
-    shutil.copy(one, old)
-    with h5py.File(old, "a") as f:
-        f.attrs["warpdamp_version"] = "0.0.1"
-    with pytest.raises(MergeError, match="only parts of one version"):
-        merge_results([old, two], tmp_path / "e.h5")
+    edits = {"only complete records": lambda f: f.attrs.__setitem__("status", "interrupted: SIGTERM"),
+             "other datasets": lambda f: f.__setitem__("record/extra", np.zeros(3)),
+             "only parts of one version": lambda f: f.attrs.__setitem__("warpdamp_version", "0.0.1")}
+    for k, (match, edit) in enumerate(edits.items()):
+        with pytest.raises(MergeError, match=match):
+            merge_results([_altered(one, tmp_path / f"altered_{k}.h5", edit), two], tmp_path / f"out_{k}.h5")
+        assert not (tmp_path / f"out_{k}.h5").exists() and not (tmp_path / f"out_{k}.h5.part").exists()
     with pytest.raises(MergeError, match="is one of the inputs"):
         merge_results([one, two], one)
-    assert not (tmp_path / "b.h5").exists() and not (tmp_path / "d.h5").exists()
 
 
 @pytest.mark.parametrize("cases, match", [([3], r"in \[0, 2\]"), ([1, 1], "distinct"), ([0.5], "whole numbers"),
@@ -161,8 +157,8 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
     cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 4]},
                                          "run": {**CFG["run"], "duration": 5.0}}).to_toml())
     out = tmp_path / "long.h5"
-    # % of the simulated time of both parts: ~60 ms of record each
-    rc, err = run_and_terminate(["run", cfg, "--workers", "2", "-o", out], r"([0-9.]+) % of simulated time", 1.2)
+    # the simulated time of both parts together: ~60 ms of record each
+    rc, err = run_and_terminate(["run", cfg, "--workers", "2", "-o", out], r"t = ([0-9.]+)/", 0.12)
     assert rc == 130 and "kept in" in err
     assert not out.exists()
     parts = sorted((tmp_path / ".long.h5.parts").glob("part_*.h5"))

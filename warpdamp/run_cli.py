@@ -85,8 +85,9 @@ def _run_workers(args, config) -> int:
                           "sweep runs as one batch: leave --workers out")
     cli = [f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
     with _sigterm_as_interrupt():
+        r = config.data["run"]
         out, _ = run_parts(args.config, cli, case_indices(config), args.workers, args.output,
-                           progress=not args.quiet)
+                           part_s=r["settle_time"] + r["duration"], progress=not args.quiet)
     with h5py.File(out, "r") as f:
         _print_summary(out, json.loads(f.attrs["summary_json"]), args.quiet)
     return 0

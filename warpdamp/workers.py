@@ -1,7 +1,7 @@
 """A sweep on a multi-core CPU: ``warpdamp run STUDY.toml --workers N``.
 
 Warp's CPU backend runs a launch on one thread, so one batch uses one core. This runs the sweep's cases in
-``N`` ``warpdamp run --cases`` processes, shows one progress line for all of them (the slowest part's ETA),
+``N`` ``warpdamp run --cases`` processes, shows one progress line for all of them (their simulated time together, with its ETA),
 and joins the parts with :func:`warpdamp.post.merge.merge_results` into the file the batch would have written.
 Parts are written beside the output in ``.<output>.parts/``; they are removed once merged, and kept (with
 the reason) when a part fails or the run is stopped (Ctrl-C or SIGTERM reach every part, which then close
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from .errors import WarpdampError
 
-_PROGRESS = re.compile(r"t = ([0-9.]+)/([0-9.]+) s.*ETA (\S+)")
+_PROGRESS = re.compile(r"t = ([0-9.]+)/([0-9.]+) s")
 
 
 class WorkersError(WarpdampError):
@@ -33,19 +33,13 @@ def split_cases(cases: list[int], workers: int) -> list[list[int]]:
     return [cases[i::n] for i in range(n)]
 
 
-def _seconds(eta: str) -> float:
-    try:
-        h, m, s = (int(x) for x in eta.split(":"))
-    except ValueError:
-        return float("inf")
-    return 3600.0 * h + 60.0 * m + s
-
-
-def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], workers: int, output,
+def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], workers: int, output, part_s: float,
               progress: bool = True, stream=None) -> tuple[Path, list[Path]]:
-    """Run ``cases`` in ``workers`` processes (``warpdamp run CONFIG CLI_ARGS --cases ...``), then merge them into
-    ``output``. Returns (output, the part files, removed)."""
+    """Run ``cases`` in ``workers`` processes (``warpdamp run CONFIG CLI_ARGS --cases ...``), each ``part_s``
+    simulated seconds (settle and record), then merge them into ``output``. Returns (output, the part files,
+    which are removed once merged)."""
     from .post.merge import merge_results
+    from .progress import Progress
 
     stream = stream or sys.stderr
     output = Path(output)
@@ -56,20 +50,22 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
     parts_dir.mkdir(parents=True, exist_ok=True)
     groups = split_cases(cases, workers)
     parts = [parts_dir / f"part_{i}.h5" for i in range(len(groups))]
-    state = [{"t": 0.0, "total": 0.0, "eta": float("inf"), "tail": []} for _ in groups]
-    procs = []
+    state = [{"t": 0.0, "tail": []} for _ in groups]
+    bar = Progress(part_s * len(groups), enabled=progress, stream=stream)
+    phase = f"{len(groups)} parts, {len(cases)} cases:"
+    procs, readers = [], []
     for group, part, st in zip(groups, parts, state):
         cmd = [sys.executable, "-m", "warpdamp.cli", "run", *([config_arg] if config_arg else []), *cli_args,
                "--cases", ",".join(str(k) for k in group), "-o", str(part)]
         # a session of its own: a terminal's Ctrl-C reaches this process only, which stops each part once
         p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, bufsize=1,
                              start_new_session=True)
-        threading.Thread(target=_read, args=(p.stderr, st, stream, group), daemon=True).start()
+        readers.append(threading.Thread(target=_read, args=(p.stderr, st, stream, group), daemon=True))
+        readers[-1].start()
         procs.append(p)
     try:
         while any(p.poll() is None for p in procs):
-            if progress:
-                _show(state, groups, stream)
+            bar.update(sum(st["t"] for st in state), phase=phase)
             time.sleep(0.5)
     except KeyboardInterrupt:
         for p in procs:
@@ -80,10 +76,10 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
         stream.write(f"\nwarpdamp: stopped; each part closed its file with what it recorded, kept in {parts_dir}"
                      " (not merged: the records are incomplete)\n")
         raise
-    if progress:
-        _show(state, groups, stream)
-        stream.write("\n")
-    time.sleep(0.1)  # the readers' last lines
+    for r in readers:  # the parts' last lines
+        r.join(timeout=10.0)
+    bar.update(sum(st["t"] for st in state), phase=phase)
+    bar.close()
     failed = [(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
     if failed:
         g, rc, st = failed[0]
@@ -105,7 +101,7 @@ def _read(pipe, st, stream, group):
         for line in lines:
             m = _PROGRESS.search(line)
             if m:
-                st["t"], st["total"], st["eta"] = float(m.group(1)), float(m.group(2)), _seconds(m.group(3))
+                st["t"] = float(m.group(1))
             elif line.strip():
                 st["tail"].append(line.strip())
                 if line.startswith("warpdamp: warning"):
@@ -115,14 +111,3 @@ def _read(pipe, st, stream, group):
                     stream.write(f"\n{line}\n")
 
 
-def _show(state, groups, stream):
-    from .progress import _fmt
-
-    done = sum(s["t"] for s in state)
-    total = sum(s["total"] for s in state) or 1.0
-    frac = min(done / total, 1.0)
-    bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
-    eta = max(s["eta"] for s in state)
-    stream.write(f"\r[{bar}] {len(groups)} parts, {sum(len(g) for g in groups)} cases: "
-                 f"{100 * frac:5.1f} % of simulated time  ETA {_fmt(eta)}")
-    stream.flush()
