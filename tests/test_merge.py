@@ -172,6 +172,26 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
             assert len(f["acquisition/time"]) > 5
 
 
+def test_a_failed_part_is_reported_and_the_others_kept(device, tmp_path, capsys):
+    """A part that fails at run time (a case whose balls do not fit its cells) ends ``--workers`` with that
+    part's own error and exit code 2; the other part's finished record is kept, not merged or removed."""
+    if device != "cpu":
+        pytest.skip("--workers is for the CPU")
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 200]}}).to_toml())
+    out = tmp_path / "bad.h5"
+    assert main(["run", str(cfg), "--workers", "2", "--quiet", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "the part of cases [1] failed (exit 2)" in err and "200 balls" in err and "do not fit" in err
+    assert "Warp CUDA" not in err
+    assert not out.exists()
+    kept = sorted((tmp_path / ".bad.h5.parts").glob("part_*.h5"))
+    assert [p.name for p in kept] == ["part_0.h5"]
+    with h5py.File(kept[0]) as f:
+        assert f.attrs["status"] == "complete"
+        assert stored_config(f.attrs).data["run"]["cases"] == [0]
+
+
 def test_cases_are_labelled_by_their_sweep_values(parts):
     from warpdamp.post.cli import case_labels
 
