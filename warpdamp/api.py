@@ -342,10 +342,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         writer.static("particles", "fill_fraction", ff, "-", definition="packed-bed height / cell height")
         writer.static("particles", "initial_positions", state.particle_q.numpy()[: model.n_particles], "m")
         writer.f["particles"].attrs["initial_cell_heave"] = state.cell_kin.numpy()[: max(model.n_cells, 1), 0]
-        # decided over the whole sweep, so that a case run alone (run.cases) is recorded as among the others
-        bare = (model.n_particles == 0 and run_c["bare_beam_exact"] and all(k == 0 for k in model.host["case_kind"])
-                and all(int(cc["particles"]["per_cell"]) == 0 and not cc["rig"]["enabled"]
-                        for cc in case_configs(config, selected=False)))
+        # decided over the whole sweep, so that a case run alone (run.cases) is recorded as among the others (no
+        # case with balls or a rig: per_cell is the only source of particles, the rig the only other case kind)
+        bare = run_c["bare_beam_exact"] and all(int(cc["particles"]["per_cell"]) == 0 and not cc["rig"]["enabled"]
+                                                for cc in case_configs(config, selected=False))
         if run_c["coupling"] == "subcycle" and not bare:
             from .solver import SolverSubcycle
 
