@@ -43,21 +43,13 @@ def _config(balls, device, friction=None):
     return warpdamp.load_config(data)
 
 
-def _clone(model, st):
-    out = model.state()
-    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "step"):
-        getattr(out, name).assign(getattr(st, name))
-    out.sync_stage()
-    return out
-
-
 def impulse_response(model, base, solver, impulse_qd, tip_psi, duration, every, perturb=0.0):
     """Tip displacement [m] after the modal velocities ``impulse_qd`` (n_modes,) are set at t = 0 on a copy
     of ``base``, the particles moving with their cells; sampled every ``every`` steps for ``duration`` [s]."""
     from warpdamp.solver import set_particle_state
 
     h = model.host
-    st = _clone(model, base)
+    st = model.copy_state(base)
     qd = st.modal_qd.numpy()
     qd[0] += impulse_qd
     st.modal_qd.assign(qd)

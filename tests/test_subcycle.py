@@ -62,14 +62,6 @@ def _settled(per_cell=18, device="cpu"):
     return model, st
 
 
-def _copy(model, st):
-    out = model.state()
-    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "step"):
-        getattr(out, name).assign(getattr(st, name))
-    out.sync_stage()
-    return out
-
-
 def _assert_same_run(a, b, names, device):
     """States ``a`` and ``b`` bitwise equal on the CPU (one lane sums in the same order), within 1e-9 of their
     scale on CUDA (where the lanes split the sums differently)."""
@@ -88,7 +80,7 @@ def test_contact_lists_miss_no_contact(device, layout):
     (one lane sums in list order, and the extra entries add exact zeros); on CUDA the longer lists
     spread over the lanes differently, so the sums differ in their last bits."""
     model, st = _settled(device=device)
-    a, b = _copy(model, st), _copy(model, st)
+    a, b = model.copy_state(st), model.copy_state(st)
     SolverSubcycle(model, n_sub=5, layout=layout).step(a, 500)
     SolverSubcycle(model, n_sub=5, skin=1.0, layout=layout).step(b, 500)
     _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "energy"), device)
@@ -122,11 +114,11 @@ def test_contact_item_overflow_raises(device, layout):
     model, st = _settled(28, device)
     assert 28 * (27 + 8) > ITEM_CAPACITY and 27 + 8 > (2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES) // 28
     solver = SolverSubcycle(model, n_sub=5, skin=1.0, layout=layout)
-    solver.step(_copy(model, st), 5)
+    solver.step(model.copy_state(st), 5)
     with pytest.raises(RuntimeError, match="not valid"):
         solver.check()
     fits = SolverSubcycle(model, n_sub=5, layout=layout)
-    fits.step(_copy(model, st), 5)
+    fits.step(model.copy_state(st), 5)
     fits.check()
 
 
@@ -139,7 +131,7 @@ def test_float32_contact_law_in_the_subcycled_kernel(device, lanes):
     import warp as wp
 
     model, st = _settled(device=device)
-    a, b = _copy(model, st), _copy(model, st)
+    a, b = model.copy_state(st), model.copy_state(st)
     saved = wp.config.enable_cpu_blocks
     wp.config.enable_cpu_blocks = lanes is not None
     try:
@@ -170,7 +162,7 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     import warp as wp
 
     model, st = _settled()
-    a, b = _copy(model, st), _copy(model, st)
+    a, b = model.copy_state(st), model.copy_state(st)
     one = SolverSubcycle(model, n_sub=5)
     one.step(a, 100)
     saved = wp.config.enable_cpu_blocks
@@ -383,7 +375,7 @@ def test_owner_layout_equals_the_item_layout(device):
     both, so on the CPU the particle and modal states are bitwise equal and the dissipation ledger (summed in
     another order) equal to round-off; on CUDA the lanes split the sums differently."""
     model, st = _settled(device=device)
-    a, b = _copy(model, st), _copy(model, st)
+    a, b = model.copy_state(st), model.copy_state(st)
     SolverSubcycle(model, n_sub=5, layout="items").step(a, 300)
     owner = SolverSubcycle(model, n_sub=5, layout="owner")
     owner.step(b, 300)
@@ -480,7 +472,7 @@ def test_recorder_samples_riding_on_the_next_interval_equal_sample_launches(devi
     try:
         solver = SolverSubcycle(model, n_sub=5, lanes=lanes)
         solver.step(st, 300)
-        a, b = _copy(model, st), _copy(model, st)
+        a, b = model.copy_state(st), model.copy_state(st)
         for x in (a, b):
             x.energy.assign(st.energy)
             x.modal_qd.assign(st.modal_qd)
@@ -513,16 +505,16 @@ def test_a_dropped_state_cannot_hand_its_prepared_predictor_to_a_new_one(device)
 
     model, st = _settled(6, device)
     solver = SolverSubcycle(model, n_sub=10)
-    a = _copy(model, st)
+    a = model.copy_state(st)
     solver.step(a, 50)
     held = weakref.ref(a)
     del a
     gc.collect()
     assert held() is not None
-    b = _copy(model, st)
+    b = model.copy_state(st)
     assert id(b) not in solver._ready
     solver.step(b, 50)
-    c = _copy(model, st)
+    c = model.copy_state(st)
     SolverSubcycle(model, n_sub=10).step(c, 50)
     for name in ("modal_q", "modal_qd", "particle_q", "energy"):
         assert np.array_equal(getattr(b, name).numpy(), getattr(c, name).numpy()), name

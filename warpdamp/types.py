@@ -102,6 +102,15 @@ class Model:
         """A new state at rest (particles at the builder's initial positions)."""
         return State(self)
 
+    def copy_state(self, state: "State") -> "State":
+        """A new state holding ``state``'s particles, modes and step (ledger and scratch zeroed), to run
+        several solvers from one settled state."""
+        out = State(self)
+        for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "step"):
+            getattr(out, name).assign(getattr(state, name))
+        out.sync_stage()
+        return out
+
 
 class State:
     """Everything that changes during a run, with the RK4 stage buffers and per-stage scratch."""
