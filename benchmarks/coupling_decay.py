@@ -67,8 +67,9 @@ def impulse_response(model, base, solver, impulse_qd, tip_psi, duration, every, 
 
 
 def accelerance(w, fs, impulse, pad=16):
-    """(f [Hz], H [(m/s^2)/(N s) per unit impulse, i.e. (m/s^2)/N]) of the impulse response ``w`` [m]: the
-    zero-padded FFT of the displacement's departure from its start, times -(2 pi f)^2, over the impulse."""
+    """(f [Hz], H [(m/s^2)/N]) of the impulse response ``w`` [m] to ``impulse`` [N s], sampled at ``fs`` [Hz]:
+    the zero-padded Fourier transform of the displacement's departure from its start, times -(2 pi f)^2,
+    over the impulse (the FRF of the linear system, the record long enough to have decayed)."""
     x = w - w[0]
     n = pad * len(x)
     X = np.fft.rfft(x, n) / fs

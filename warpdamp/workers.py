@@ -83,7 +83,8 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
     failed = [(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
     if failed:
         g, rc, st = failed[0]
-        errors = [line for line in st["tail"] if line.startswith("warpdamp")]  # not Warp's own banner lines
+        # the part's own error line (not a warning, nor Warp's banner lines), else its last lines
+        errors = [line for line in st["tail"] if line.startswith("warpdamp") and ": error: " in line]
         tail = errors[-1] if errors else " | ".join(st["tail"][-3:])
         raise WorkersError(f"the part of cases {g} failed (exit {rc}): {tail or 'no message'}; "
                            f"the parts are kept in {parts_dir}")
