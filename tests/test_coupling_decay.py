@@ -31,19 +31,27 @@ def test_impulse_accelerance_is_the_oscillators_frf(decay, f_n, zeta):
     assert ze == pytest.approx(zeta, rel=1e-2)
 
 
-def test_subcycled_coupling_converges_at_second_order_on_a_seated_bed(decay, device):
+@pytest.mark.parametrize("density, restitution, accel_g, duration, modes, tol10", [
+    # 0.8 g balls: a mass ratio large enough for the coupling's error to show; the seated contact rings at
+    # ~1.4 kHz, above mode 4 (modes 2-4 compared)
+    (1e5, 0.9, 0.02, 0.1, (1, 2, 3), 2e-4),
+    # 8 g balls on a lossy contact (e = 0.3) ringing among modes 3 and 4: a tuned-mass damper that triples mode
+    # 3's damping, so the coupling exchanges dissipative loads (modes 2-3 compared, over 0.2 s)
+    (1e6, 0.3, 0.002, 0.2, (1, 2), 1e-3),
+])
+def test_subcycled_coupling_converges_at_second_order_on_a_seated_bed(decay, device, density, restitution,
+                                                                       accel_g, duration, modes, tol10):
     """On a bed that stays seated (one heavy ball on the floor of each of three tip cells, a small impulse:
     linear and deterministic) the subcycled coupling's impulse-response FRF converges to the per-stage RK4
-    one at second order in the interval: 10-step peaks and half-power damping of modes 2-4 within 2e-4 of
-    the reference, and 100 steps ~100x further off (a first-order coupling would be 10x)."""
+    one at second order in the interval: 10-step peaks and half-power damping within ``tol10`` of the
+    reference, and 100 steps 30-300x further off (a first-order coupling would be 10x)."""
     import warpdamp
     from warpdamp.api import build, settle, static_equilibrium
     from warpdamp.solver import SolverRK4, SolverSubcycle
 
-    # density 1e5 kg/m^3: 0.8 g a ball, a mass ratio large enough for the coupling's error to show; its seated
-    # contact rings at ~1.4 kHz, above mode 4
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.83, 0.838, 0.846]},
-                                "particles": {"per_cell": 1, "density": 1e5}, "drive": {"type": "none"},
+                                "particles": {"per_cell": 1, "density": density},
+                                "contact": {"restitution_pw": restitution}, "drive": {"type": "none"},
                                 "run": {"device": device}})
     model, modal, _ = build(cfg, device)
     h = model.host
@@ -53,19 +61,20 @@ def test_subcycled_coupling_converges_at_second_order_on_a_seated_bed(decay, dev
     static_equilibrium(model, base, ref)
     om, m = h["modal_omega"][0], h["modal_mass"][0]
     unit = np.where(np.arange(len(om)) < 4, h["drive_psi"][0] / m, 0.0)
-    impulse = 0.02 * 9.80665 / float(np.max(np.abs(h["cell_psi"]) @ np.abs(om * unit)))  # 0.02 g at most
+    impulse = accel_g * 9.80665 / float(np.max(np.abs(h["cell_psi"]) @ np.abs(om * unit)))
     tip = np.asarray(modal.shape([0.85])[0])
     fk = om[:4] / (2 * np.pi)
     edges = np.concatenate([[0.5 * fk[0]], 0.5 * (fk[1:] + fk[:-1]), [1.5 * fk[3] - 0.5 * fk[2]]])
     every = 200
     tables = {}
     for n_sub, solver in ((0, ref), (10, SolverSubcycle(model, n_sub=10)), (100, SolverSubcycle(model, n_sub=100))):
-        w = decay.impulse_response(model, base, solver, impulse * unit, tip, 0.1, every)
+        w = decay.impulse_response(model, base, solver, impulse * unit, tip, duration, every)
         f, H = decay.accelerance(w, 1.0 / (every * model.dt), impulse)
-        tables[n_sub] = np.array([half_power(f, H, (edges[k], edges[k + 1]))[1:3] for k in (1, 2, 3)])
+        tables[n_sub] = np.array([half_power(f, H, (edges[k], edges[k + 1]))[1:3] for k in modes])
+    assert np.all(np.isfinite(tables[0]))
     err10 = np.abs(tables[10] / tables[0] - 1)
     err100 = np.abs(tables[100] / tables[0] - 1)
-    assert err10.max() < 2e-4
-    assert 3e-3 < err100.max() < 3e-2
+    assert err10.max() < tol10
+    assert 3e-3 < err100.max() < 0.2
     k = np.unravel_index(np.argmax(err100), err100.shape)  # the largest error, far above round-off at 10 steps
     assert 30 < err100[k] / err10[k] < 300
