@@ -77,6 +77,28 @@ def accelerance(w, fs, impulse, pad=16):
     return f, -(2 * np.pi * f) ** 2 * X / impulse
 
 
+def drive_impulse(model, modal, n_modes, accel_g):
+    """(modal velocities [m/s] (n_modes_all,), impulse [N s], tip shape (n_modes_all,), mode bands [Hz]
+    (n_modes + 1 edges)): an impulse at the drive point held to the first ``n_modes`` modes, scaled so that the
+    largest cell acceleration sum_k omega_k |psi_k(cell)| qd_k is ``accel_g`` [g]."""
+    h = model.host
+    om, m = h["modal_omega"][0], h["modal_mass"][0]
+    unit = np.where(np.arange(len(om)) < n_modes, h["drive_psi"][0] / m, 0.0)
+    impulse = accel_g * 9.80665 / float(np.max(np.abs(h["cell_psi"]) @ np.abs(om * unit)))
+    tip_psi = np.asarray(modal.shape([0.85])[0])  # location 1Z, the beam tip
+    fk = om[:n_modes] / (2 * np.pi)
+    edges = np.concatenate([[0.5 * fk[0]], 0.5 * (fk[1:] + fk[:-1]), [fk[-1] + 0.5 * (fk[-1] - fk[-2])]])
+    return impulse * unit, impulse, tip_psi, edges
+
+
+def mode_readings(w, fs, impulse, edges):
+    """Per band of ``edges``: (f_peak [Hz], peak [(m/s^2)/N], half-power zeta) of the accelerance of ``w``."""
+    from warpdamp.post.modal_params import half_power
+
+    f, H = accelerance(w, fs, impulse)
+    return [tuple(half_power(f, H, (edges[k], edges[k + 1]))[:3]) for k in range(len(edges) - 1)]
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--device", default="cpu")
@@ -98,7 +120,6 @@ def main(argv=None) -> int:
 
     wp.config.quiet = True
     from warpdamp.api import build, settle, static_equilibrium
-    from warpdamp.post.modal_params import half_power
     from warpdamp.solver import SolverRK4, SolverSubcycle
 
     steps = [int(s) for s in a.steps.split(",") if s]
@@ -106,7 +127,6 @@ def main(argv=None) -> int:
         ap.error(f"--every {a.every} must be a multiple of every --steps value")
     config = _config(a.balls, a.device, a.friction)
     model, modal, _ = build(config, a.device)
-    h = model.host
     ref = SolverRK4(model)
     base = model.state()
     t0 = time.perf_counter()
@@ -114,33 +134,19 @@ def main(argv=None) -> int:
     static_equilibrium(model, base, ref)
     vmax = float(np.max(np.linalg.norm(settled, axis=1))) if model.n_particles else 0.0
     print(f"{model.n_cells} cells x {a.balls} balls settled in {time.perf_counter() - t0:.0f} s", flush=True)
-    om, m = h["modal_omega"][0], h["modal_mass"][0]
-    nm = len(om)
-    drive_psi = h["drive_psi"][0]
-    tip_psi = np.asarray(modal.shape([0.85])[0])  # location 1Z, the beam tip
-    # modal velocities of a unit impulse at the drive point, held to the first --modes modes, then scaled so
-    # that the largest cell acceleration sum_k omega_k |psi_k(cell)| qd_k stays under --accel
-    unit = np.where(np.arange(nm) < a.modes, drive_psi / m, 0.0)
-    peak = float(np.max(np.abs(h["cell_psi"]) @ np.abs(om * unit)))
-    impulse = a.accel * 9.80665 / peak
-    qd0 = impulse * unit
+    qd0, impulse, tip_psi, edges = drive_impulse(model, modal, a.modes, a.accel)
     print(f"impulse {impulse:.3e} N s at the drive point, modes 1-{a.modes}; settled bed's fastest ball "
           f"{vmax:.1e} m/s", flush=True)
     fs = 1.0 / (a.every * model.dt)
     schemes = [("stage", ref, 0.0), ("floor", ref, a.perturb)] + [
         (f"subcycle {s}", SolverSubcycle(model, n_sub=s), 0.0) for s in steps]
-    fk = om[: a.modes] / (2 * np.pi)
-    edges = np.concatenate([[0.5 * fk[0]], 0.5 * (fk[1:] + fk[:-1]), [fk[-1] + 0.5 * (fk[-1] - fk[-2])]])
     table = {}
     for name, solver, perturb in schemes:
         t0 = time.perf_counter()
         w = impulse_response(model, base, solver, qd0, tip_psi, a.duration, a.every, perturb)
         wall = time.perf_counter() - t0
-        f, H = accelerance(w, fs, impulse)
-        table[name] = {"wall_s": wall, "modes": []}
-        for k in range(a.modes):
-            fp, pk, z = half_power(f, H, (edges[k], edges[k + 1]))[:3]
-            table[name]["modes"].append({"mode": k + 1, "f_peak_Hz": fp, "peak": pk, "zeta": z})
+        table[name] = {"wall_s": wall, "modes": [{"mode": k + 1, "f_peak_Hz": fp, "peak": pk, "zeta": z}
+                                                 for k, (fp, pk, z) in enumerate(mode_readings(w, fs, impulse, edges))]}
         print(f"{name:12s} {wall:7.0f} s wall  " + "  ".join(
             f"{r['f_peak_Hz']:.3f} Hz {r['peak']:.4g} {r['zeta']:.5f}" for r in table[name]["modes"]), flush=True)
     print("\n| scheme | mode | f | peak | zeta |\n|---|---|---|---|---|")

@@ -54,23 +54,17 @@ def test_subcycled_coupling_converges_at_second_order_on_a_seated_bed(decay, dev
                                 "contact": {"restitution_pw": restitution}, "drive": {"type": "none"},
                                 "run": {"device": device}})
     model, modal, _ = build(cfg, device)
-    h = model.host
     ref = SolverRK4(model)
     base = model.state()
     settle(model, base, ref, 0.01)
     static_equilibrium(model, base, ref)
-    om, m = h["modal_omega"][0], h["modal_mass"][0]
-    unit = np.where(np.arange(len(om)) < 4, h["drive_psi"][0] / m, 0.0)
-    impulse = accel_g * 9.80665 / float(np.max(np.abs(h["cell_psi"]) @ np.abs(om * unit)))
-    tip = np.asarray(modal.shape([0.85])[0])
-    fk = om[:4] / (2 * np.pi)
-    edges = np.concatenate([[0.5 * fk[0]], 0.5 * (fk[1:] + fk[:-1]), [1.5 * fk[3] - 0.5 * fk[2]]])
+    qd0, impulse, tip, edges = decay.drive_impulse(model, modal, 4, accel_g)
     every = 200
     tables = {}
     for n_sub, solver in ((0, ref), (10, SolverSubcycle(model, n_sub=10)), (100, SolverSubcycle(model, n_sub=100))):
-        w = decay.impulse_response(model, base, solver, impulse * unit, tip, duration, every)
-        f, H = decay.accelerance(w, 1.0 / (every * model.dt), impulse)
-        tables[n_sub] = np.array([half_power(f, H, (edges[k], edges[k + 1]))[1:3] for k in modes])
+        w = decay.impulse_response(model, base, solver, qd0, tip, duration, every)
+        rows = decay.mode_readings(w, 1.0 / (every * model.dt), impulse, edges)
+        tables[n_sub] = np.array([rows[k][1:3] for k in modes])
     assert np.all(np.isfinite(tables[0]))
     err10 = np.abs(tables[10] / tables[0] - 1)
     err100 = np.abs(tables[100] / tables[0] - 1)

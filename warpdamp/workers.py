@@ -1,9 +1,9 @@
 """A sweep on a multi-core CPU: ``warpdamp run STUDY.toml --workers N``.
 
 Warp's CPU backend runs a launch on one thread, so one batch uses one core. This runs the sweep's cases in
-``N`` ``warpdamp run --cases`` processes, shows one progress line for all of them (their simulated time together, with its ETA),
-and joins the parts with :func:`warpdamp.post.merge.merge_results` into the file the batch would have written.
-Parts are written beside the output in ``.<output>.parts/``; they are removed once merged, and kept (with
+``N`` ``warpdamp run --cases`` processes, shows one progress line for all of them (their simulated time
+together, with its ETA), and joins the parts with :func:`warpdamp.post.merge.merge_results` into the file the
+batch would have written. Parts are written beside the output in ``.<output>.parts/``; they are removed once merged, and kept (with
 the reason) when a part fails or the run is stopped (Ctrl-C or SIGTERM reach every part, which then close
 their files with their acquisitions, as a single run does).
 """
@@ -20,7 +20,7 @@ from pathlib import Path
 
 from .errors import WarpdampError
 
-_PROGRESS = re.compile(r"t = ([0-9.]+)/([0-9.]+) s")
+_PROGRESS = re.compile(r"t = ([0-9.]+)/")
 
 
 class WorkersError(WarpdampError):
