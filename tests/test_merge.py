@@ -173,16 +173,20 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
 
 
 def test_a_failed_part_is_reported_and_the_others_kept(device, tmp_path, capsys):
-    """A part that fails at run time (a case whose balls do not fit its cells) ends ``--workers`` with that
-    part's own error and exit code 2; the other part's finished record is kept, not merged or removed."""
+    """A part that fails at run time (a case whose balls do not fit its cells) is reported when it ends, and
+    ``--workers`` ends with that part's own error and exit code 2; the other part's finished record is kept, not merged or removed."""
     if device != "cpu":
         pytest.skip("--workers is for the CPU")
     cfg = tmp_path / "bad.toml"
-    cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 200]}}).to_toml())
+    # the good part runs long enough (0.3 s) to be running when the bad one fails, at its build
+    cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.radius": [0.00125, 0.004]},
+                                         "run": {**CFG["run"], "duration": 0.3}}).to_toml())
     out = tmp_path / "bad.h5"
     assert main(["run", str(cfg), "--workers", "2", "--quiet", "-o", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "the part of cases [1] failed (exit 2)" in err and "200 balls" in err and "do not fit" in err
+    assert "the part of cases [1] failed (exit 2)" in err and "radius 0.004 m" in err and "does not fit" in err
+    # reported when it ended, while the other part still ran
+    assert "1 other part(s) go on, their records kept" in err
     assert "Warp CUDA" not in err
     assert not out.exists()
     kept = sorted((tmp_path / ".bad.h5.parts").glob("part_*.h5"))

@@ -5,7 +5,8 @@ Warp's CPU backend runs a launch on one thread, so one batch uses one core. This
 together, with its ETA), and joins the parts with :func:`warpdamp.post.merge.merge_results` into the file the
 batch would have written. Parts are written beside the output in ``.<output>.parts/``; they are removed once merged, and kept (with
 the reason) when a part fails or the run is stopped (Ctrl-C or SIGTERM reach every part, which then close
-their files with their acquisitions, as a single run does).
+their files with their acquisitions, as a single run does). A part that fails is reported when it ends; the
+others run on to their end, so that their records are whole, and the run then exits with every failure named.
 """
 
 from __future__ import annotations
@@ -63,8 +64,17 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
         readers.append(threading.Thread(target=_read, args=(p.stderr, st, stream, group), daemon=True))
         readers[-1].start()
         procs.append(p)
+    told = set()  # the failed parts already reported, each when it ended
     try:
         while any(p.poll() is None for p in procs):
+            for i, (g, p, st) in enumerate(zip(groups, procs, state)):
+                if i not in told and p.poll() not in (None, 0):
+                    told.add(i)
+                    readers[i].join(timeout=5.0)  # its last lines, the error among them
+                    st["t"] = part_s  # its share of the ETA is spent: the others' remain
+                    running = sum(q.poll() is None for q in procs)
+                    stream.write(f"\nwarpdamp: {_failure(g, p.returncode, st)}; {running} other part(s) go on, "
+                                 "their records kept\n")
             bar.update(sum(st["t"] for st in state), phase=phase)
             time.sleep(0.5)
     except KeyboardInterrupt:
@@ -80,17 +90,20 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
         r.join(timeout=10.0)
     bar.update(sum(st["t"] for st in state), phase=phase)
     bar.close()
-    failed = [(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
+    failed = [_failure(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
     if failed:
-        g, rc, st = failed[0]
-        # the part's own error line (not a warning, nor Warp's banner lines), else its last lines
-        errors = [line for line in st["tail"] if line.startswith("warpdamp") and ": error: " in line]
-        tail = errors[-1] if errors else " | ".join(st["tail"][-3:])
-        raise WorkersError(f"the part of cases {g} failed (exit {rc}): {tail or 'no message'}; "
-                           f"the parts are kept in {parts_dir}")
+        raise WorkersError(f"{'; '.join(failed)}; the parts are kept in {parts_dir}")
     merge_results(parts, output)
     shutil.rmtree(parts_dir, ignore_errors=True)
     return output, parts
+
+
+def _failure(group, rc, st) -> str:
+    """A failed part named by its cases and its own error line (not a warning, nor Warp's banner lines), else
+    by its last lines."""
+    errors = [line for line in st["tail"] if line.startswith("warpdamp") and ": error: " in line]
+    tail = errors[-1] if errors else " | ".join(st["tail"][-3:])
+    return f"the part of cases {group} failed (exit {rc}): {tail or 'no message'}"
 
 
 def _read(pipe, st, stream, group):
