@@ -113,3 +113,39 @@ def test_sigterm_handler_is_restored():
             assert handler is not before and callable(handler)
             handler(signal.SIGTERM, None)  # what a SIGTERM does inside the run
     assert signal.getsignal(signal.SIGTERM) == before
+
+
+def test_a_second_stop_waits_for_the_file_to_close(device, tmp_path, capsys):
+    """A Ctrl-C that comes while an interrupted run closes its file (a user pressing it again) does not cut the
+    closing short: it is answered on stderr, the file is closed with its status and acquisition, and the stop
+    is raised after."""
+    import os
+    import signal
+
+    cfg = {**CFG, "run": {**CFG["run"], "device": device}}
+    append, close = ResultWriter.append, ResultWriter.close
+
+    def interrupting_append(self, time, *args, **kwargs):
+        if self.n > 300:
+            raise KeyboardInterrupt
+        return append(self, time, *args, **kwargs)
+
+    def close_under_a_second_ctrl_c(self, *args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, before the next line
+        return close(self, *args, **kwargs)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(ResultWriter, "append", interrupting_append)
+    mp.setattr(ResultWriter, "close", close_under_a_second_ctrl_c)
+    before = signal.getsignal(signal.SIGINT)
+    out = tmp_path / "cut.h5"
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(warpdamp.load_config(cfg), str(out), progress=False)
+    finally:
+        mp.undo()
+    assert "closing the result file" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) == before
+    with h5py.File(out) as f:
+        assert f.attrs["status"].startswith("interrupted")
+        assert len(f["acquisition/time"]) > 5

@@ -202,6 +202,28 @@ def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
         assert np.max(np.abs(out[0] - out[1])) < 1e-9
 
 
+def test_a_settle_in_short_launches_is_the_settle_in_one(device, monkeypatch):
+    """The settle runs in launches of at most ``SETTLE_CHUNK_STEPS`` steps, so that a stop is seen soon; where
+    the launches end must not change the bed: bitwise on the CPU, to round-off on CUDA (7 steps a launch, not a
+    multiple of the lists' 5, against one launch)."""
+    import warpdamp.api as api
+
+    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
+                                "particles": {"per_cell": 18}, "run": {"duration": 0.001, "settle_time": 0.003}})
+    out = []
+    for cap in (10**9, 7):
+        monkeypatch.setattr(api, "SETTLE_CHUNK_STEPS", cap)
+        model, _, _ = build(cfg, device)
+        st = model.state()
+        qd = settle(model, st, SolverRK4(model), 0.003)
+        out.append((st.particle_q.numpy().copy(), qd))
+    assert np.max(np.abs(out[1][1])) > 0.01  # the balls were moving when it ended
+    if device == "cpu":
+        assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+    else:
+        assert np.max(np.abs(out[0][0] - out[1][0])) < 1e-9
+
+
 def _static_shared_bytes(cubin: bytes) -> int:
     """Static shared memory [B] of the kernels of a CUDA cubin: the sizes of its ``.nv.shared.*`` ELF sections."""
     import struct

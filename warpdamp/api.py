@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import time as _time
 from dataclasses import dataclass, field
@@ -179,6 +180,12 @@ def build(config: Config, device: str | None = None):
     return model, modal, infos
 
 
+# steps of one settle launch at most: a launch runs to its end before Ctrl-C or SIGTERM is seen, so this bounds
+# the wait for a stop (2 ms of settle: ~2 s of one CPU core for the paper's 93 % case, was up to 1/20 of the
+# settle, ~20 s) and the progress bar's period; a launch's boundary leaves the bed bitwise the same
+SETTLE_CHUNK_STEPS = 2000
+
+
 def settle(model, state, solver, duration: float, restitution: float = 0.3, progress=None):
     """Let the particles settle under gravity in cells held at rest, with extra normal damping
     (restitution ``restitution``); the measured record starts afterwards from t = 0, particles at rest.
@@ -210,7 +217,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     model.case_rig.assign(np.zeros_like(rig))
     model.case_contact.assign(c2)
     n_steps = int(round(duration / model.dt))
-    chunk = max(1, n_steps // 20)
+    chunk = max(1, min(n_steps // 20, SETTLE_CHUNK_STEPS))
     done = 0
     while done < n_steps:
         k = min(chunk, n_steps - done)
@@ -388,10 +395,39 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
         raise
     finally:
-        if status != "complete":
-            _salvage_acquisition(writer, c)
-        writer.close(status, summary)
+        with _stops_deferred():  # a second Ctrl-C must not cut the closing of what was recorded
+            if status != "complete":
+                _salvage_acquisition(writer, c)
+            writer.close(status, summary)
     return RunResult(output, summary)
+
+
+@contextlib.contextmanager
+def _stops_deferred():
+    """Ctrl-C and SIGTERM held off while the result file is closed: each is answered with a line on stderr
+    and acted on (raised) once the file is closed. Outside the main thread signals are left alone."""
+    import signal
+    import sys
+
+    held = []
+
+    def hold(signum, frame):
+        held.append(signum)
+        print("\nwarpdamp: closing the result file with what was recorded; stopping once it is closed",
+              file=sys.stderr)
+
+    try:
+        previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+    if held:
+        raise KeyboardInterrupt("SIGTERM" if signal.SIGTERM in held else "")
 
 
 def _salvage_acquisition(writer, c):
