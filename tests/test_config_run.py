@@ -108,6 +108,13 @@ def test_rig_cli_characterizes_and_refuses_bad_files(device, tmp_path, capsys):
     assert float(row[2]) == pytest.approx(total, rel=0.1)  # a bed on the floor moves as one mass
     assert main(["rig", str(tmp_path / "missing.h5")]) == 2
     assert "no such result file" in capsys.readouterr().err
+    beam = tmp_path / "beam.h5"  # a beam case: refused in one line, with no half-printed table above it
+    warpdamp.run({"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 1},
+                  "run": {"duration": 0.002, "settle_time": 0.001, "device": device}}, str(beam), progress=False)
+    capsys.readouterr()
+    assert main(["rig", str(beam)]) == 2
+    got = capsys.readouterr()
+    assert got.out == "" and got.err.count("is not a rig case") == 1 and "beam.h5" in got.err
 
 
 def test_warns_when_the_bed_still_compacts(device, tmp_path, capsys):

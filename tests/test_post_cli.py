@@ -132,6 +132,23 @@ def test_bad_input_gives_one_line(tmp_path, capsys):
     assert main(["frf", str(empty), "--bands", "50-40"]) == 2
 
 
+def test_a_record_too_short_for_an_acquisition_is_said_by_run_and_frf(device, tmp_path, capsys):
+    """A 2 ms record leaves no acquisition sample between the filter's ends: the run warns when it ends, and
+    ``frf`` says why it has nothing to read (not a block-length complaint about a 0 s record)."""
+    import warpdamp
+
+    cfg = {"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 1},
+           "run": {"duration": 0.002, "settle_time": 0.001, "device": device}}
+    out = tmp_path / "short.h5"
+    warpdamp.run(cfg, str(out), progress=False)
+    assert "too short for an acquisition" in capsys.readouterr().err
+    assert main(["frf", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "its acquisition holds no samples: the record (0.002 s)" in err and "run.duration" in err
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete" and "too short" in f.attrs["acquisition_note"]
+
+
 def test_tables_text_forms():
     from warpdamp.post.modal_params import ModeEstimate
     from warpdamp.post.tables import compare_modes, comparison_csv, comparison_markdown, mode_table_csv, mode_table_markdown

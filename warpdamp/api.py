@@ -834,6 +834,14 @@ def _write_acquisition(writer, c):
         return
     if a is None:
         return
+    if len(a.t) == 0:  # kept (empty), so that frf names the cause; said now, while the run's output is read
+        import sys
+
+        rt = writer.f["record/time"]
+        note = (f"the record ({float(rt[-1]) if len(rt) else 0.0:.3g} s) is too short for an acquisition: no sample "
+                "lies between output.discard_time and the anti-aliasing filter's trimmed ends")
+        writer.f.attrs["acquisition_note"] = note
+        print(f"warpdamp: warning: {note}", file=sys.stderr)
     writer.static("acquisition", "time", a.t, "s")
     writer.static("acquisition", "force", a.data[:, 0], "N")
     writer.static("acquisition", "acceleration", a.data[:, 1:], "m/s^2")

@@ -67,13 +67,17 @@ def _rig_command(args) -> int:
             n_cases = f["cells/force_z"].shape[0]
     except (OSError, KeyError) as exc:
         raise ResultFileError(f"{path} is not a warpdamp result with /cells/force_z ({exc})") from None
+    rows = []
+    for k in range(n_cases):  # all first, so that an error comes alone, not under a half-printed table
+        try:
+            rows.append(characterize_result(path, case=k, periods=args.periods))
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: case {k} cannot be characterized: {exc}") from None
+        except ValueError as exc:  # named by file and case once
+            raise ResultFileError(str(exc) if str(path) in str(exc) else f"{path}: case {k}: {exc}") from None
     print(f"{'case':>4} {'Gamma':>7} {'|M*| [kg]':>11} {'Re M* [kg]':>11} {'Im M* [kg]':>11} {'loss factor':>11} "
           f"{'P [W]':>10} {'periods':>7}")
-    for k in range(n_cases):
-        try:
-            rc = characterize_result(path, case=k, periods=args.periods)
-        except (KeyError, ValueError) as exc:
-            raise ResultFileError(f"{path}: case {k} is not a rig case ({exc})") from None
+    for k, rc in enumerate(rows):
         m = rc.effective_mass
         print(f"{k:>4} {rc.gamma:>7.3f} {abs(m):>11.4g} {m.real:>11.4g} {m.imag:>11.4g} {rc.loss_factor:>11.4g} "
               f"{rc.dissipated_power:>10.4g} {rc.periods:>7d}")
@@ -189,11 +193,17 @@ def read_acquisition(path):
         else:
             t, force, acc, fs = _acquisition_group(fh["acquisition"], path)
         force, acc = np.atleast_2d(force), (acc[None] if acc.ndim == 2 else acc)
+        rt = fh["record/time"] if "record" in fh and "time" in fh["record"] else None
+        record = f" ({float(rt[-1]):.3g} s)" if rt is not None and len(rt) else ""
         names = None
         if "sensors" in fh and "names" in fh["sensors"]:
             names = tuple(n.decode() if isinstance(n, bytes) else str(n) for n in fh["sensors/names"][()])
     if force.shape[-1] != acc.shape[-1] or force.shape[0] != acc.shape[0]:
         raise ResultFileError(f"{path}: force {force.shape} and acceleration {acc.shape} do not match")
+    if force.shape[-1] == 0:
+        raise ResultFileError(f"{path}: its acquisition holds no samples: the record{record} is shorter than "
+                              "the acquisition's output.discard_time and the anti-aliasing filter's trimmed ends; "
+                              "record longer (run.duration)")
     if names is None or len(names) != acc.shape[1]:
         names = tuple(f"{i + 1}Z" for i in range(acc.shape[1]))
     return t, force, acc, float(fs), names
