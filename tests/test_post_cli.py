@@ -130,6 +130,15 @@ def test_bad_input_gives_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and "no /acquisition group" in err[1]
     assert main(["frf", str(empty), "--bands", "50-40"]) == 2
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("option, match", [(["--block", "0"], "'--block': must be > 0 s"),
+                                           (["--overlap", "1.5"], "'--overlap': must be a fraction in [0, 1)"),
+                                           (["--averages", "0"], "'--averages': must be at least 1")])
+def test_bad_welch_options_are_named(result, capsys, option, match):
+    assert main(["frf", str(result), *option]) == 2
+    assert match in capsys.readouterr().err
 
 
 def test_a_record_too_short_for_an_acquisition_is_said_by_run_and_frf(device, tmp_path, capsys):

@@ -76,6 +76,20 @@ def test_csv_round_trip_and_layouts(tmp_path):
         read_frf_csv(bad)
 
 
+@pytest.mark.parametrize("rows, match", [
+    ("10,1,0\n", "1 frequency line"),
+    ("10,1,0\n10,1,0\n30,1,0\n", "line 2 reads 10 Hz after 10 Hz"),
+    ("10,1,0\n20,nan,0\n30,1,0\n", "response '1Z' is not finite at 20 Hz"),
+])
+def test_a_measured_frf_that_cannot_be_read_is_refused(tmp_path, rows, match):
+    """Too few lines, frequencies that do not rise, a NaN response: a named error, not a traceback or a
+    comparison that reads a NaN as a missing peak."""
+    bad = tmp_path / "bad.csv"
+    bad.write_text("f,1Z re,1Z im\n" + rows)
+    with pytest.raises(UffError, match=match):
+        import_frf(bad)
+
+
 def test_sample_files_import():
     """Files from LMS Test.Lab and others (pyuff's data folder) are read."""
     # dataset 58, ASCII and binary (58b): time records of a microphone, identical content

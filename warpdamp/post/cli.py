@@ -213,6 +213,12 @@ def _h1_cases(args, force, acc, fs, names):
     from .frf import h1
 
     cases = range(force.shape[0]) if args.case is None else [args.case]
+    if not args.block > 0:
+        raise ConfigError("--block", f"must be > 0 s, got {args.block}")
+    if not 0 <= args.overlap < 1:
+        raise ConfigError("--overlap", f"must be a fraction in [0, 1), got {args.overlap}")
+    if args.averages is not None and args.averages < 1:
+        raise ConfigError("--averages", f"must be at least 1, got {args.averages}")
     out = {}
     for c in cases:
         if not 0 <= c < force.shape[0]:

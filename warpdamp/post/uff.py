@@ -298,8 +298,26 @@ def import_frf(path, kind: str | None = None, units: str | None = None, load_cas
     """Measured FRFs from a UFF (dataset 58) or CSV file, chosen by extension (.csv / .txt are CSV)."""
     path = Path(path)
     if path.suffix.lower() in (".csv", ".txt"):
-        return read_frf_csv(path, kind, units)
-    return frf_from_uff(read_uff58(path), kind, units, load_case)
+        return _checked(read_frf_csv(path, kind, units), path)
+    return _checked(frf_from_uff(read_uff58(path), kind, units, load_case), path)
+
+
+def _checked(frf: FrfResult, path) -> FrfResult:
+    """Measured FRFs that a comparison can read: at least 3 lines, finite frequencies rising strictly from
+    >= 0, responses finite above 0 Hz (a NaN would be read as a missing peak, silently)."""
+    f = np.asarray(frf.f, dtype=float)
+    if f.size < 3:
+        raise UffError(f"{path}: {f.size} frequency line(s); a measured FRF needs at least 3")
+    if not np.all(np.isfinite(f)) or f[0] < 0 or np.any(np.diff(f) <= 0):
+        k = int(np.argmax(~np.isfinite(f))) if not np.all(np.isfinite(f)) else int(np.argmax(np.diff(f) <= 0)) + 1
+        raise UffError(f"{path}: the frequencies must be finite and rise strictly from >= 0 Hz; line {k + 1} "
+                       f"reads {float(f[k]):g} Hz" + (f" after {float(f[k - 1]):g} Hz" if k else ""))
+    bad = ~np.isfinite(np.asarray(frf.H)) & (f > 0)  # a 0 Hz line may be 0/0 after a change of kind
+    if bad.any():
+        r, k = (int(v[0]) for v in np.nonzero(bad))
+        name = frf.labels[r] if frf.labels and r < len(frf.labels) else f"response {r + 1}"
+        raise UffError(f"{path}: response '{name}' is not finite at {float(f[k]):g} Hz (line {k + 1})")
+    return frf
 
 
 __all__ = ["UffError", "UffFunction", "uff_set_types", "read_uff58", "write_frf_uff", "frf_from_uff",
