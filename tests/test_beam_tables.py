@@ -81,3 +81,22 @@ def test_table_model_from_config(fe_model, tmp_path):
     np.testing.assert_allclose(m.zeta, fe_model.zeta[: m.n_modes])  # the table's damping is kept
     with pytest.raises(ConfigError, match="beam.table"):
         build_modal_model({"model": "table", "table": str(tmp_path / "missing.csv")})
+
+
+@pytest.mark.parametrize("text, match", [
+    ("y,psi1,psi2\n0,0,0\n0.85,1,1\n", "must name each mode's natural frequency"),
+    ("y,45,240\n0,0,0\n0.4,0.3\n0.85,1,1\n", "station row 2 has 2 values, the header 3 columns"),
+    ("y,45,240\n0,0,0\n0.4,0.3,nan\n0.85,1,1\n", "station row 2 holds a value that is not finite"),
+    ("y,45,240\n0,0,0\n0.4,0.3,x\n0.85,1,1\n", "station row 2 is not numeric"),
+    ("# zeta,0.01,abc\ny,45,240\n0,0,0\n0.85,1,1\n", "'# zeta' must list numbers"),
+    ("# zeta,0.01,1.5\ny,45,240\n0,0,0\n0.85,1,1\n", "0 <= zeta < 1 .*mode 2 has f = 240 Hz, zeta = 1.5"),
+])
+def test_a_mode_table_that_cannot_be_read_is_refused_by_row_and_reason(tmp_path, text, match):
+    """A user's table with a wrong header, a short or non-numeric or NaN row, or an overdamped mode: one
+    message naming the table, the row or mode and the reason (a NaN row once failed inside the spline with a
+    message about ``y``; zeta 1.5 was read)."""
+    path = tmp_path / "modes.csv"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=match) as info:
+        build_modal_model({"model": "table", "table": str(path)})
+    assert str(info.value).count("modes.csv") == 1

@@ -53,8 +53,13 @@ class ModalModel:
         self.length = float(length)
         """beam length [m]; y runs from the clamped root (0) to the free tip (length)"""
         self.names = list(names) if names is not None else [f"mode {i + 1}" for i in range(self.n_modes)]
-        if np.any(self.omega <= 0) or np.any(self.mass <= 0) or np.any(self.zeta < 0):
-            raise ValueError("modal data: omega and mass must be > 0 and zeta >= 0")
+        ok = ((self.omega > 0) & (self.mass > 0) & (self.zeta >= 0) & (self.zeta < 1)
+              & np.isfinite(self.omega) & np.isfinite(self.mass))  # NaN fails every comparison
+        if not np.all(ok):
+            k = int(np.argmin(ok))
+            raise ValueError(f"modal data: omega and mass must be finite and > 0 and 0 <= zeta < 1 (an "
+                             f"underdamped mode); {self.names[k]} has f = {self.omega[k] / (2 * np.pi):g} Hz, "
+                             f"zeta = {self.zeta[k]:g}, m = {self.mass[k]:g} kg")
 
     @property
     def n_modes(self) -> int:

@@ -202,7 +202,9 @@ def _base_model(b: dict) -> ModalModel:
         try:
             m = read_mode_table(b["table"], mass_per_length=b["table_mass_per_length"] or None)
         except (OSError, ValueError) as exc:
-            raise ConfigError("beam.table", f"cannot read {b['table']!r}: {exc}") from exc
+            msg = str(exc)  # the readers' messages start with the path; said once
+            msg = msg[len(str(b["table"])) + 2:] if msg.startswith(f"{b['table']}: ") else msg
+            raise ConfigError("beam.table", f"cannot read {b['table']!r}: {msg}") from exc
         if b["n_modes"]:
             if b["n_modes"] > m.n_modes:
                 raise ConfigError("beam.n_modes", f"the table has only {m.n_modes} modes")

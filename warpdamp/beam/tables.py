@@ -95,16 +95,34 @@ def read_mode_table_csv(path, mass_per_length=None, length=None) -> TabulatedMod
             if row[0].lstrip().startswith("#"):
                 key = row[0].lstrip()[1:].strip().lower()
                 if key in ("zeta", "mass") and len(row) > 1:
-                    meta[key] = [float(v) for v in row[1:] if v.strip()]
+                    try:
+                        meta[key] = [float(v) for v in row[1:] if v.strip()]
+                    except ValueError:
+                        raise ValueError(f"{path}: '# {key}' must list numbers, one per mode, got "
+                                         f"{','.join(row[1:])[:60]}") from None
                 continue
             rows.append([c.strip() for c in row])
     if len(rows) < 3:
         raise ValueError(f"{path}: a header and at least two stations are needed")
-    header, data = rows[0], np.array(rows[1:], dtype=np.float64)
+    header = rows[0]
+    for i, r in enumerate(rows[1:], start=1):
+        if len(r) != len(header):
+            raise ValueError(f"{path}: station row {i} has {len(r)} values, the header {len(header)} columns")
+        try:
+            vals = [float(c) for c in r]
+        except ValueError:
+            raise ValueError(f"{path}: station row {i} is not numeric: {','.join(r)[:60]}") from None
+        if not np.all(np.isfinite(vals)):
+            raise ValueError(f"{path}: station row {i} holds a value that is not finite: {','.join(r)[:60]}")
+    data = np.array(rows[1:], dtype=np.float64)
     cols = header[1:]
     is_slope = [c.lower().startswith("slope") for c in cols]
     n_psi = is_slope.index(True) if any(is_slope) else len(cols)
-    freq = [float(c.lower().replace("hz", "")) for c in cols[:n_psi]]
+    try:
+        freq = [float(c.lower().replace("hz", "")) for c in cols[:n_psi]]
+    except ValueError:
+        raise ValueError(f"{path}: the header's mode columns must name each mode's natural frequency [Hz] "
+                         f"(y,45.6,241.7,...), got {','.join(header)[:60]}") from None
     slope = None
     if any(is_slope):
         if len(cols) != 2 * n_psi or not all(is_slope[n_psi:]):
