@@ -94,6 +94,24 @@ def test_cli_entry_point_help():
     assert r.returncode == 0 and "run" in r.stdout
 
 
+@pytest.mark.parametrize("sweep, key, words", [
+    ({"run.duration": [0.01, 0.02]}, "sweep.run.duration", "one value for every case"),
+    ({"run.dt": [1e-6, 2e-6]}, "sweep.run.dt", "one value for every case"),
+    ({"contact.friction_rate": [1e4, 5e4]}, "sweep.contact.friction_rate", "one value for every case"),
+    ({"cells.circumradius": [0.003, 0.004]}, "sweep.cells.circumradius", "one value for every case"),
+    ({"particles.per_cell": [2, 1.5]}, "particles.per_cell", "case 1 of the sweep: must be a whole number"),
+    ({"drive.position": [0.2, 2.0]}, "drive.position", "case 1 of the sweep: 2.0 m lies outside the beam"),
+    ({"particles.nope": [1, 2]}, "sweep.particles.nope", "[particles] has no key 'nope'"),
+])
+def test_a_sweep_that_would_not_run_as_written_is_refused(sweep, key, words):
+    """A swept key that the batch shares would run every case with the base value, and a swept value that
+    passes its own check may not make a case: each is refused by key (and case), none run silently."""
+    with pytest.raises(ConfigError) as info:
+        warpdamp.load_config({"sweep": sweep})
+    assert info.value.key == key and words in str(info.value)
+    assert len(warpdamp.load_config({"sweep": {"run.seed": [1, 2]}}).data["sweep"]["run.seed"]) == 2
+
+
 def test_rig_cli_characterizes_and_refuses_bad_files(device, tmp_path, capsys):
     out = tmp_path / "rig.h5"
     cfg = warpdamp.load_config({"rig": {"enabled": True, "frequency": 100.0, "acceleration": 0.3},

@@ -169,7 +169,16 @@ def validate(raw: dict) -> dict:
         out[section] = {k: _check(section, k, copy.deepcopy(given.get(k, d)), c) for k, (d, c) in keys.items()}
     out["sweep"] = _validate_sweep(raw.get("sweep", {}), out)
     _cross_checks(out)
+    _case_checks(out)
     return out
+
+
+# keys one batch shares (its time step, record and acquisition, sensors, cell geometry, the model-wide
+# contact options): a sweep of one of them would run every case with the base value, so it is refused
+BATCH_WIDE = ({f"run.{k}" for k in SCHEMA["run"]} - {"run.seed"}) | {f"sensors.{k}" for k in SCHEMA["sensors"]} \
+    | {f"output.{k}" for k in SCHEMA["output"]} \
+    | {"cells.shape", "cells.circumradius", "cells.size_x", "cells.size_y", "cells.height",
+       "contact.friction_rate", "contact.moment_feedback", "drive.generation_rate"}
 
 
 def _validate_sweep(sweep: dict, base: dict) -> dict:
@@ -179,10 +188,17 @@ def _validate_sweep(sweep: dict, base: dict) -> dict:
     n = None
     for name, values in sweep.items():
         section, _, key = name.partition(".")
-        if section not in SCHEMA or key not in SCHEMA[section]:
-            raise ConfigError(f"sweep.{name}", "must name a key as \"section.key\" (beam keys cannot be swept)")
+        if section not in SCHEMA:
+            raise ConfigError(f"sweep.{name}", "must name a key as \"section.key\" of "
+                              f"{', '.join(SCHEMA)} (beam keys cannot be swept)")
+        if key not in SCHEMA[section]:
+            raise ConfigError(f"sweep.{name}", f"[{section}] has no key {key!r} (known: {', '.join(SCHEMA[section])})")
         if name == "run.cases":
             raise ConfigError("sweep.run.cases", "selects the sweep's cases and cannot be swept itself")
+        if name in BATCH_WIDE:
+            raise ConfigError(f"sweep.{name}", "is one value for every case of a run (the batch shares its time "
+                              "step, record, sensors, cell geometry and model-wide contact options); run each "
+                              "value as a run of its own")
         if not isinstance(values, list) or not values:
             raise ConfigError(f"sweep.{name}", "must be a non-empty list")
         if n is not None and len(values) != n:
@@ -191,6 +207,23 @@ def _validate_sweep(sweep: dict, base: dict) -> dict:
         for v in values:
             _check(section, key, v, SCHEMA[section][key][1])
     return dict(sweep)
+
+
+def _case_checks(c: dict):
+    """:func:`_cross_checks` of every case of the sweep (a value that passes its own key's check may still
+    not make a case: a fractional ball count, a drive position off the beam), named by the case."""
+    sweep = c["sweep"]
+    if not sweep:
+        return
+    for k in range(len(next(iter(sweep.values())))):
+        case = copy.deepcopy(c)
+        for name, values in sweep.items():
+            section, _, key = name.partition(".")
+            case[section][key] = values[k]
+        try:
+            _cross_checks(case)
+        except ConfigError as exc:
+            raise ConfigError(exc.key, f"case {k} of the sweep: {exc.reason}") from None
 
 
 def _cross_checks(c: dict):
