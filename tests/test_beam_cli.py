@@ -43,11 +43,36 @@ def test_modes_command_reports_bad_key(tmp_path, capsys):
     ({"update": {"zeta": [0.01]}}, "beam.update.zeta"),
     ({"update": {"response_y": 1.0}}, "beam.update.response_y"),
     ({"update": {"foo": 1}}, "beam.update.foo"),
+    ({"zeta": 1.2}, "beam.zeta"),  # overdamped: no peak to read
+    ({"zeta": [0.01, 1.0]}, "beam.zeta[1]"),
+    ({"update": {"zeta": [0.014, 0.016, 0.011, 1.5], "frequencies_hz": [45.6, 241.7, 575.0, 835.5]}},
+     "beam.update.zeta[3]"),
 ])
 def test_bad_values_name_the_key(section, key):
     with pytest.raises(ConfigError) as exc:
         validate_beam_section(section)
     assert exc.value.key == key
+
+
+def test_more_modes_than_the_elements_hold_is_a_config_error():
+    from warpdamp.beam.builder import build_modal_model
+
+    with pytest.raises(ConfigError, match="320 bending DOFs") as exc:
+        build_modal_model({"n_modes": 500})
+    assert exc.value.key == "beam.n_modes"
+
+
+def test_modal_data_refuses_an_overdamped_or_nan_mode_on_every_path():
+    """The constructor and ``with_modal_parameters`` (the path of beam.zeta and of updating) alike."""
+    import numpy as np
+
+    from warpdamp.modal import EulerBernoulliCantilever
+
+    m = EulerBernoulliCantilever(1.0e3, 2.0, 0.85, n_modes=3)
+    with pytest.raises(ValueError, match="mode 2 has .* zeta = 1"):
+        m.with_modal_parameters(zeta=[0.01, 1.0, 0.01])
+    with pytest.raises(ValueError, match="mode 3 has f = nan"):
+        m.with_modal_parameters(omega=np.array([1.0, 2.0, np.nan]))
 
 
 def test_defaults_are_table1_and_validation_is_idempotent():

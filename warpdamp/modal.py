@@ -53,6 +53,9 @@ class ModalModel:
         self.length = float(length)
         """beam length [m]; y runs from the clamped root (0) to the free tip (length)"""
         self.names = list(names) if names is not None else [f"mode {i + 1}" for i in range(self.n_modes)]
+        self._check_parameters()
+
+    def _check_parameters(self):
         ok = ((self.omega > 0) & (self.mass > 0) & (self.zeta >= 0) & (self.zeta < 1)
               & np.isfinite(self.omega) & np.isfinite(self.mass))  # NaN fails every comparison
         if not np.all(ok):
@@ -84,6 +87,7 @@ class ModalModel:
         out.omega = self.omega.copy() if omega is None else np.asarray(omega, dtype=np.float64).copy()
         out.zeta = self.zeta.copy() if zeta is None else np.asarray(zeta, dtype=np.float64).copy()
         out.mass = self.mass.copy() if mass is None else np.asarray(mass, dtype=np.float64).copy()
+        out._check_parameters()
         return out
 
     def truncated(self, n_modes: int) -> "ModalModel":

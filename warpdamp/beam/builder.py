@@ -82,6 +82,14 @@ def _number_list(key, v, minimum=0.0, scalar_ok=False):
     return [_number(f"{key}[{i}]", x, minimum, strict=minimum > 0) for i, x in enumerate(v)]
 
 
+def _underdamped(key, zeta):
+    """Damping ratios of resonant modes: below 1 (a mode at or past critical damping has no peak)."""
+    for i, z in enumerate(np.atleast_1d(zeta)):
+        if not z < 1.0:
+            raise ConfigError(f"{key}[{i}]" if isinstance(zeta, (list, tuple)) else key,
+                              f"must be below 1 (an underdamped mode), got {z}")
+
+
 def _validate_update(section: dict) -> dict:
     if not isinstance(section, dict):
         raise ConfigError("beam.update", "must be a table")
@@ -94,6 +102,7 @@ def _validate_update(section: dict) -> dict:
         raise ConfigError("beam.update.method", f"must be 'processed' or 'naive', got {out['method']!r}")
     out["frequencies_hz"] = _number_list("beam.update.frequencies_hz", out["frequencies_hz"], 1e-300)
     out["zeta"] = _number_list("beam.update.zeta", out["zeta"], 1e-300)
+    _underdamped("beam.update.zeta", out["zeta"])
     if len(out["zeta"]) != len(out["frequencies_hz"]):
         raise ConfigError("beam.update.zeta", "needs one damping ratio per entry of frequencies_hz")
     peaks = out["peaks_g_per_n"]
@@ -135,6 +144,7 @@ def validate_beam_section(section: dict) -> dict:
     out["n_elements"] = _integer("beam.n_elements", out["n_elements"], 1)
     out["n_modes"] = _integer("beam.n_modes", out["n_modes"], 0)
     out["zeta"] = _number_list("beam.zeta", out["zeta"], 0.0, scalar_ok=True)
+    _underdamped("beam.zeta", out["zeta"])
     if not isinstance(out["table"], str):
         raise ConfigError("beam.table", f"must be a file path, got {out['table']!r}")
     if out["model"] == "table" and not out["table"]:
@@ -186,6 +196,10 @@ def _base_model(b: dict) -> ModalModel:
                                               b["face_density"], b["face_youngs_modulus"], b["core_density"],
                                               b["core_shear_modulus"], b["rotary_inertia"])
         n = b["n_modes"] or None
+        if n is not None and n > 2 * b["n_elements"]:
+            raise ConfigError("beam.n_modes", f"{n} modes need more than the {b['n_elements']} elements' "
+                              f"{2 * b['n_elements']} bending DOFs: raise beam.n_elements (for accurate modes, "
+                              "several elements per half-wave of the highest)")
         m = SandwichBeamModes(section, b["length"], b["n_elements"], b["max_frequency"], n_modes=n,
                               point_masses=b["point_masses"])
     elif b["model"] == "euler_bernoulli":
