@@ -268,3 +268,26 @@ def test_the_record_is_the_same_however_its_blocks_fall(device, tmp_path, coupli
     np.testing.assert_allclose(np.diff(plain["time"]), 2e-5, rtol=1e-9)
     for k in ("time", "modal_q", "sensor_velocity", "friction"):
         np.testing.assert_array_equal(cut[k], plain[k])
+
+
+def test_an_existing_result_is_not_replaced_unless_asked(device, tmp_path, capsys):
+    """A second run to the same output stops before any work, naming what the file holds, and leaves it as
+    it was; ``--overwrite`` replaces it. A folder that does not exist is named before any work too."""
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(f'[cells]\nlayout = "list"\npositions = [0.84]\n[particles]\nper_cell = 1\n'
+                   f'[run]\nduration = 0.002\nsettle_time = 0.001\ndevice = "{device}"\n')
+    out = tmp_path / "r.h5"
+    assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 0
+    with h5py.File(out) as f:
+        created = f.attrs["created"]
+    capsys.readouterr()
+    assert main(["run", str(cfg), "-o", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "r.h5 exists (a warpdamp result, complete, 0.002 s recorded, created" in err and "--overwrite" in err
+    with h5py.File(out) as f:
+        assert f.attrs["created"] == created
+    assert main(["run", str(cfg), "-o", str(out), "--quiet", "--overwrite"]) == 0
+    with h5py.File(out) as f:
+        assert f.attrs["created"] != created and f.attrs["status"] == "complete"
+    assert main(["run", str(cfg), "-o", str(tmp_path / "no" / "r.h5"), "--quiet"]) == 2
+    assert "its folder" in capsys.readouterr().err and not (tmp_path / "no").exists()

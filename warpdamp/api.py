@@ -293,14 +293,44 @@ def fill_fractions(model, state) -> np.ndarray:
     return out
 
 
-def run(config=None, output: str = "result.h5", progress: bool = True, device: str | None = None) -> RunResult:
+def check_output(output, overwrite: bool = False):
+    """Refuse, before any work, an output that cannot be written: a folder that does not exist, a folder in
+    its place, or (unless ``overwrite``) an existing file, whose record would be lost."""
+    from pathlib import Path
+
+    out = Path(output)
+    if out.is_dir():
+        raise WarpdampError(f"cannot write {out}: it is a folder")
+    if not out.parent.is_dir():
+        raise WarpdampError(f"cannot write {out}: its folder {out.parent} does not exist")
+    if out.exists() and not overwrite:
+        raise WarpdampError(f"{out} exists ({_describe_result(out)}); write elsewhere (-o) or replace it "
+                            "with --overwrite (overwrite=True)")
+
+
+def _describe_result(path) -> str:
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            a = f.attrs
+            t = f["record/time"] if "record" in f and "time" in f["record"] else None
+            rec = f", {float(t[-1]):.4g} s recorded" if t is not None and len(t) else ""
+            return f"a warpdamp result, {a.get('status', '?')}{rec}, created {a.get('created', '?')}"
+    except Exception:  # noqa: BLE001 - any other file
+        return "not a warpdamp result"
+
+
+def run(config=None, output: str = "result.h5", progress: bool = True, device: str | None = None,
+        overwrite: bool = False) -> RunResult:
     """Run the simulation a config describes and write the HDF5 result to ``output``.
 
     Args:
         config: a :class:`~warpdamp.config.Config`, a path to a TOML file, a dict, or None (defaults)
-        output: result file path
+        output: result file path; an existing file is refused (its record would be lost) unless ``overwrite``
         progress: show a progress bar with simulated time, speed and ETA on stderr
         device: Warp device, overriding ``run.device``
+        overwrite: replace an existing ``output``
     """
     import warp as wp
 
@@ -310,6 +340,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
 
     if not isinstance(config, Config):
         config = load_config(config)
+    check_output(output, overwrite)
     c = config.data
     run_c = c["run"]
     wp.config.quiet = True

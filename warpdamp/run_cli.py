@@ -19,6 +19,7 @@ def register(sub):
                    "processes (one core each) and merge their results [1]")
     p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
     p.set_defaults(func=_run)
 
 
@@ -65,7 +66,7 @@ def _run(args) -> int:
     if args.workers != 1:
         return _run_workers(args, config)
     with _sigterm_as_interrupt():
-        result = run(config, args.output, progress=not args.quiet, device=args.device)
+        result = run(config, args.output, progress=not args.quiet, device=args.device, overwrite=args.overwrite)
     _print_summary(result.path, result.summary, args.quiet)
     return 0
 
@@ -73,7 +74,7 @@ def _run(args) -> int:
 def _run_workers(args, config) -> int:
     import h5py
 
-    from .api import case_indices
+    from .api import case_indices, check_output
     from .errors import ConfigError
     from .workers import run_parts
 
@@ -83,6 +84,7 @@ def _run_workers(args, config) -> int:
     if device != "cpu":
         raise ConfigError("--workers", f"is for the CPU (Warp runs a CPU launch on one core); on {device} a "
                           "sweep runs as one batch: leave --workers out")
+    check_output(args.output, args.overwrite)
     cli = [f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
     with _sigterm_as_interrupt():
         r = config.data["run"]
