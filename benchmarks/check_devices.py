@@ -26,7 +26,7 @@ def record(device: str, graph: bool, path: str, coupling: str = "stage"):
         "run": {"duration": 0.004, "settle_time": 0.002, "device": device, "cuda_graph": graph,
                 "record_rate": 20000.0, "coupling": coupling},
     })
-    warpdamp.run(cfg, path, progress=False)
+    warpdamp.run(cfg, path, progress=False, overwrite=True)  # its own scratch file
     with h5py.File(path) as f:
         return {"v": f["record/sensor_velocity"][...], **{k: f["energy"][k][...] for k in f["energy"]}}
 

@@ -35,7 +35,7 @@ def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_s
                                 "run": {"device": device, "duration": duration, "settle_time": settle,
                                         "coupling": coupling, "subcycle_steps": n_sub, "seed": seed_start}})
     t0 = time.perf_counter()
-    res = warpdamp.run(cfg, path, progress=False)
+    res = warpdamp.run(cfg, path, progress=False, overwrite=True)  # its own scratch file
     return time.perf_counter() - t0, res.summary
 
 

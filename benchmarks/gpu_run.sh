@@ -118,7 +118,7 @@ for what in "${@:-all}"; do
 import warpdamp
 for layout in ('owner', 'items'):
     r = warpdamp.run({'particles': {'per_cell': 28}, 'run': {'device': 'cuda:0', 'duration': 1.0, 'coupling': 'subcycle',
-                      'contact_layout': layout}}, '/tmp/recheck.h5', progress=False)
+                      'contact_layout': layout}}, '/tmp/recheck.h5', progress=False, overwrite=True)
     s = r.summary
     print('run 1 s', s['coupling'], 'closure', s['energy_closure'], 'record wall', round(s['record_wall_s'], 2),
           's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 2), 'settle wall', round(s['settle_wall_s'], 2))
@@ -312,7 +312,7 @@ for layout in ('owner', 'items'):
     timeout 70 python3 -c "
 import warpdamp
 r = warpdamp.run({'particles': {'per_cell': 28}, 'run': {'device': 'cuda:0', 'duration': 0.5, 'settle_time': 0.05,
-                  'coupling': 'subcycle'}}, '/tmp/short.h5', progress=False)
+                  'coupling': 'subcycle'}}, '/tmp/short.h5', progress=False, overwrite=True)
 s = r.summary
 print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall', round(s['record_wall_s'], 2),
       's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 2))

@@ -234,7 +234,7 @@ def record(cfg, path: str, name: str) -> dict:
     import warpdamp
 
     with variant(name):
-        warpdamp.run(cfg, path, progress=False)
+        warpdamp.run(cfg, path, progress=False, overwrite=True)  # its own scratch file
     with h5py.File(path) as f:
         fs = float(f["record"].attrs["sample_rate"])
         v = f["record/sensor_velocity"][...]
