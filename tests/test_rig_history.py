@@ -61,7 +61,10 @@ def test_table_of_a_sine_runs_like_the_sine_rig(device, tmp_path):
 def test_bad_history_files_name_the_key(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("t,z\n0,0\n0.1,0\n0.3,0\n0.4,0\n")
-    for path, words in ((tmp_path / "missing.csv", "no such file"), (bad, "uniformly")):
+    nan = tmp_path / "nan.csv"  # a NaN heave once ran, silently
+    nan.write_text("t,z\n0,0\n0.01,0\n0.02,nan\n0.03,0\n0.04,0\n")
+    for path, words in ((tmp_path / "missing.csv", "no such file"), (bad, "uniformly"),
+                        (nan, "row 3 after the header is not finite")):
         cfg = warpdamp.load_config({"rig": {"enabled": True, "history": str(path)}, "run": {"duration": 0.01}})
         with pytest.raises(ConfigError) as info:
             warpdamp.api.build(cfg, "cpu")

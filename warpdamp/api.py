@@ -92,6 +92,10 @@ def read_rig_history(path, duration: float):
         raise ConfigError("rig.history", f"{p}: not a CSV of numbers after one header line ({exc})") from None
     if data.shape[1] not in (2, 3) or data.shape[0] < 4:
         raise ConfigError("rig.history", f"{p}: needs columns t, z[, theta] and at least 4 rows")
+    bad = ~np.all(np.isfinite(data), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ConfigError("rig.history", f"{p}: row {k + 1} after the header is not finite: {data[k].tolist()}")
     t = data[:, 0]
     dt = np.diff(t)
     if abs(t[0]) > 1e-12 or np.any(dt <= 0) or np.ptp(dt) > 1e-6 * dt.mean():
