@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import warpdamp
+import warpdamp.api
 from warpdamp.builder import ContactParameters, ModelBuilder, RigMotion
 from warpdamp.errors import ConfigError
 from warpdamp.geometry import hexagon_cell
