@@ -291,3 +291,21 @@ def test_an_existing_result_is_not_replaced_unless_asked(device, tmp_path, capsy
         assert f.attrs["created"] != created and f.attrs["status"] == "complete"
     assert main(["run", str(cfg), "-o", str(tmp_path / "no" / "r.h5"), "--quiet"]) == 2
     assert "its folder" in capsys.readouterr().err and not (tmp_path / "no").exists()
+
+
+def test_a_time_step_too_coarse_for_the_impacts_is_warned_before_any_work(device, tmp_path, capsys):
+    """The paper's acrylic balls hit a wall for ~20 us at 1 m/s (Hertz): dt = 1 us (20 steps) runs quietly,
+    dt = 5 us (4 steps) is warned of at once, and the warning is kept in the file."""
+    from warpdamp.builder import ContactParameters
+
+    tc = ContactParameters().shortest_impact(0.00125, 1180.0 * 4.0 / 3.0 * np.pi * 0.00125**3)
+    assert 1.5e-5 < tc < 2.5e-5
+    for dt, warned in ((1e-6, False), (5e-6, True)):
+        out = tmp_path / f"dt{dt:g}.h5"
+        warpdamp.run({"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 1},
+                      "run": {"duration": 0.001, "settle_time": 0.0, "dt": dt, "record_rate": 20000.0,
+                              "device": device}, "output": {"acquisition_rate": 2000.0}}, str(out), progress=False)
+        err = capsys.readouterr().err
+        assert ("fewer than 10" in err) == warned
+        with h5py.File(out) as f:
+            assert ("warning_time_step" in f.attrs) == warned

@@ -92,6 +92,11 @@ def test_elastic_impact_matches_hertz(device, kind):
     assert _peak(delta) == pytest.approx(dmax, rel=1e-2)
     assert _contact_end(delta) == pytest.approx(ref.hertz_duration(m_star, E_star, R_star, V), rel=1e-2)
     assert _rebound_ratio(kind, qd, V) == pytest.approx(1.0, abs=1e-4)
+    # the package's own duration (run.dt's warning) is the same formula
+    from warpdamp.builder import hertz_duration
+
+    assert hertz_duration(m_star, 4.0 / 3.0 * E_star, R_star, V) == pytest.approx(
+        ref.hertz_duration(m_star, E_star, R_star, V), rel=1e-12)
 
 
 @pytest.mark.parametrize("e", [0.9, 0.5])

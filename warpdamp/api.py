@@ -155,7 +155,8 @@ def build(config: Config, device: str | None = None):
         mass = float(p["density"]) * 4.0 / 3.0 * np.pi * r**3
         particles = [(fill_cell(shape, r, n, rng), np.full(n, r), np.full(n, mass)) for _ in range(len(xy))]
         info = {"sweep_index": k, "cells": len(xy), "particles_per_cell": n, "particle_mass": mass,
-                "total_particle_mass": mass * n * len(xy)}
+                "total_particle_mass": mass * n * len(xy),
+                "impact_duration_1m_s": contact.shortest_impact(r, mass) if n else None}
         if c["rig"]["enabled"]:
             rg = c["rig"]
             om = 2.0 * np.pi * rg["frequency"]
@@ -236,7 +237,11 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     model.case_rig.assign(rig)
     model.case_contact.assign(contact)
     if fast is not None:
-        fast.check()
+        try:
+            fast.check()
+        except RuntimeError as exc:
+            raise WarpdampError(f"{exc} (in the settle, cells at rest: the balls moved too fast, as when run.dt "
+                                "is too large for the contacts or a deposition overlaps)") from None
     qd_end = state.particle_qd.numpy()[: model.n_particles].copy()
     # restart the clock and the ledger; particles at rest
     state.step.zero_()
@@ -357,11 +362,14 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                             f"(available: {', '.join(d.alias for d in wp.get_devices())})") from None
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
+    dt_warning = _time_step_warning(infos, run_c["dt"])
     sensors_y = np.asarray(c["sensors"]["positions"], dtype=np.float64)
     psi_s = modal.shape(sensors_y)  # (n_sensors, n_modes)
     writer = ResultWriter(output, config, dev, model.n_cases, model.n_modes, len(sensors_y))
     summary = {"cases": infos, "n_particles": model.n_particles, "n_cells": model.n_cells,
                "n_modes": model.n_modes, "device": dev}
+    if dt_warning:
+        writer.f.attrs["warning_time_step"] = dt_warning
     status = "complete"
     try:
         _write_static(writer, model, modal, c, sensors_y)
@@ -463,6 +471,29 @@ def _stops_deferred():
             signal.signal(sig, signal.SIG_DFL if handler is None else handler)
     if held:
         raise KeyboardInterrupt("SIGTERM" if signal.SIGTERM in held else "")
+
+
+# [-] fewest RK4 steps across the shortest elastic impact (at 1 m/s) below which a run is warned of
+STEPS_PER_IMPACT = 10
+
+
+def _time_step_warning(infos, dt: float) -> str | None:
+    """A warning (printed now, before any work, and kept in the file) when ``dt`` resolves the shortest Hertz
+    impact of any case at 1 m/s by fewer than :data:`STEPS_PER_IMPACT` steps: the contact forces are then
+    integrated too coarsely to trust (the paper's acrylic balls: ~20 us, 20 steps at its 1 us)."""
+    import sys
+
+    durations = [(i["impact_duration_1m_s"], k) for k, i in enumerate(infos) if i.get("impact_duration_1m_s")]
+    if not durations:
+        return None
+    tc, k = min(durations)
+    if dt * STEPS_PER_IMPACT <= tc:
+        return None
+    msg = (f"run.dt = {dt:g} s resolves the shortest impact (case {k}: {tc:.3g} s, elastic Hertz at 1 m/s) by "
+           f"{tc / dt:.2g} steps, fewer than {STEPS_PER_IMPACT}: the contact forces are integrated too coarsely to "
+           f"trust; use run.dt <= {tc / STEPS_PER_IMPACT:.3g} s")
+    print(f"warpdamp: warning: {msg}", file=sys.stderr)
+    return msg
 
 
 def _salvage_acquisition(writer, c):

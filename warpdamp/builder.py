@@ -72,6 +72,14 @@ def hertz_modulus_factor(E1: float, nu1: float, E2: float, nu2: float) -> float:
     return 4.0 / 3.0 * E1 * E2 / ((1.0 - nu1**2) * E2 + (1.0 - nu2**2) * E1)
 
 
+def hertz_duration(m_eff: float, k43: float, r_eff: float, speed: float) -> float:
+    """Duration [s] of an elastic Hertz impact at normal ``speed`` [m/s]: t_c = 2.9432 delta_max / v with
+    delta_max = (5 m v^2 / (4 k sqrt(R)))^(2/5) (Johnson, Eqs. 11.23-11.24); ``k43`` is 4/3 E*
+    (:func:`hertz_modulus_factor`), ``m_eff`` and ``r_eff`` the effective mass [kg] and radius [m]."""
+    delta = (5.0 * m_eff * speed**2 / (4.0 * k43 * np.sqrt(r_eff))) ** 0.4
+    return 2.9432 * delta / speed
+
+
 @dataclass
 class ContactParameters:
     """Materials and contact laws of one case (SI units)."""
@@ -85,6 +93,11 @@ class ContactParameters:
     friction_pp: float = 0.52  # [-]
     friction_pw: float = 0.45  # [-]
     restitution_model: str = "eq17"  # "eq17" (paper) or "exact" (alpha solved for the restitution)
+
+    def shortest_impact(self, radius: float, mass: float, speed: float = 1.0) -> float:
+        """The shorter of a ball-ball and a ball-wall Hertz impact at ``speed`` [s] (:func:`hertz_duration`)."""
+        k_pp, k_pw = self.row()[:2]
+        return min(hertz_duration(mass / 2.0, k_pp, radius / 2.0, speed), hertz_duration(mass, k_pw, radius, speed))
 
     def row(self) -> list:
         Ep, nup, Ew, nuw = self.particle_youngs_modulus, self.particle_poisson, self.wall_youngs_modulus, self.wall_poisson
