@@ -73,11 +73,14 @@ def hertz_modulus_factor(E1: float, nu1: float, E2: float, nu2: float) -> float:
 
 
 def hertz_duration(m_eff: float, k43: float, r_eff: float, speed: float) -> float:
-    """Duration [s] of an elastic Hertz impact at normal ``speed`` [m/s]: t_c = 2.9432 delta_max / v with
-    delta_max = (5 m v^2 / (4 k sqrt(R)))^(2/5) (Johnson, Eqs. 11.23-11.24); ``k43`` is 4/3 E*
-    (:func:`hertz_modulus_factor`), ``m_eff`` and ``r_eff`` the effective mass [kg] and radius [m]."""
+    """Duration [s] of an elastic Hertz impact at normal ``speed`` [m/s]: t_c = c delta_max / v with
+    delta_max = (5 m v^2 / (4 k sqrt(R)))^(2/5) and c = 2 sqrt(pi) Gamma(7/5) / Gamma(9/10) = 2.9432 (Johnson,
+    Eqs. 11.23-11.24); ``k43`` is 4/3 E* (:func:`hertz_modulus_factor`), ``m_eff`` and ``r_eff`` the effective
+    mass [kg] and radius [m]."""
+    from math import gamma, pi, sqrt
+
     delta = (5.0 * m_eff * speed**2 / (4.0 * k43 * np.sqrt(r_eff))) ** 0.4
-    return 2.9432 * delta / speed
+    return 2.0 * sqrt(pi) * gamma(1.4) / gamma(0.9) * delta / speed
 
 
 @dataclass
