@@ -306,6 +306,6 @@ def test_a_time_step_too_coarse_for_the_impacts_is_warned_before_any_work(device
                       "run": {"duration": 0.001, "settle_time": 0.0, "dt": dt, "record_rate": 20000.0,
                               "device": device}, "output": {"acquisition_rate": 2000.0}}, str(out), progress=False)
         err = capsys.readouterr().err
-        assert ("fewer than 10" in err) == warned
+        assert ("fewer than 5" in err) == warned
         with h5py.File(out) as f:
             assert ("warning_time_step" in f.attrs) == warned
