@@ -309,3 +309,10 @@ def test_a_time_step_too_coarse_for_the_impacts_is_warned_before_any_work(device
         assert ("fewer than 5" in err) == warned
         with h5py.File(out) as f:
             assert ("warning_time_step" in f.attrs) == warned
+
+
+def test_the_api_names_a_config_or_output_of_the_wrong_type():
+    with pytest.raises(ConfigError, match="must be a Config, a TOML file's path, a dict or None, got int"):
+        warpdamp.run(42, "x.h5", progress=False)
+    with pytest.raises(warpdamp.WarpdampError, match="the output must be a file path, got NoneType"):
+        warpdamp.run(None, None, progress=False)

@@ -307,6 +307,8 @@ def check_output(output, overwrite: bool = False):
     its place, or (unless ``overwrite``) an existing file, whose record would be lost."""
     from pathlib import Path
 
+    if not isinstance(output, (str, Path)):
+        raise WarpdampError(f"the output must be a file path, got {type(output).__name__} {output!r:.40}")
     out = Path(output)
     if out.is_dir():
         raise WarpdampError(f"cannot write {out}: it is a folder")

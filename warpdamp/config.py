@@ -287,6 +287,9 @@ def load_config(source=None, overrides: dict | None = None) -> Config:
         raw, name = {}, "<defaults>"
     elif isinstance(source, dict):
         raw, name = copy.deepcopy(source), "<dict>"
+    elif not isinstance(source, (str, Path)):
+        raise ConfigError("<config>", f"must be a Config, a TOML file's path, a dict or None, got "
+                          f"{type(source).__name__} {source!r:.40}")
     else:
         path = Path(source)
         if not path.is_file():
