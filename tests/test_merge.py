@@ -48,6 +48,9 @@ def test_merged_parts_are_the_batch(parts, device, tmp_path):
     batch, one, two = parts
     out = tmp_path / "merged.h5"
     assert main(["merge", str(one), str(two), "-o", str(out)]) == 0
+    # an existing output is replaced only when asked
+    assert main(["merge", str(one), str(two), "-o", str(out)]) == 2
+    assert main(["merge", str(one), str(two), "-o", str(out), "--overwrite"]) == 0
     with h5py.File(batch, "r") as a, h5py.File(out, "r") as b:
         assert _datasets(a) == _datasets(b)
         static = ("cells/", "particles/", "modal/", "sensors/", "drive/", "record/time", "acquisition/time")

@@ -46,6 +46,7 @@ def register(sub):
     m = sub.add_parser("merge", help="join results of one sweep's cases run apart (run --cases) into one file")
     m.add_argument("parts", nargs="+", help="result files (HDF5) of one config, differing only in run.cases")
     m.add_argument("-o", "--output", required=True, help="merged result file (HDF5)")
+    m.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
     m.set_defaults(func=_merge_command)
 
     r = sub.add_parser("rig", help="damper-cell characterization of a rig result: effective mass, loss factor")
@@ -89,8 +90,10 @@ def _merge_command(args) -> int:
 
     import h5py
 
+    from ..api import check_output
     from .merge import merge_results
 
+    check_output(args.output, args.overwrite)
     out = merge_results(args.parts, args.output)
     with h5py.File(out, "r") as f:
         parts = json.loads(f.attrs["merged_from"])
