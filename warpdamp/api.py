@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import time as _time
 from dataclasses import dataclass, field
@@ -302,36 +301,6 @@ def fill_fractions(model, state) -> np.ndarray:
     return out
 
 
-def check_output(output, overwrite: bool = False):
-    """Refuse, before any work, an output that cannot be written: a folder that does not exist, a folder in
-    its place, or (unless ``overwrite``) an existing file, whose record would be lost."""
-    from pathlib import Path
-
-    if not isinstance(output, (str, Path)):
-        raise WarpdampError(f"the output must be a file path, got {type(output).__name__} {output!r:.40}")
-    out = Path(output)
-    if out.is_dir():
-        raise WarpdampError(f"cannot write {out}: it is a folder")
-    if not out.parent.is_dir():
-        raise WarpdampError(f"cannot write {out}: its folder {out.parent} does not exist")
-    if out.exists() and not overwrite:
-        raise WarpdampError(f"{out} exists ({_describe_result(out)}); write elsewhere (-o) or replace it "
-                            "with --overwrite (overwrite=True)")
-
-
-def _describe_result(path) -> str:
-    import h5py
-
-    try:
-        with h5py.File(path, "r") as f:
-            a = f.attrs
-            t = f["record/time"] if "record" in f and "time" in f["record"] else None
-            rec = f", {float(t[-1]):.4g} s recorded" if t is not None and len(t) else ""
-            return f"a warpdamp result, {a.get('status', '?')}{rec}, created {a.get('created', '?')}"
-    except Exception:  # noqa: BLE001 - any other file
-        return "not a warpdamp result"
-
-
 def run(config=None, output: str = "result.h5", progress: bool = True, device: str | None = None,
         overwrite: bool = False) -> RunResult:
     """Run the simulation a config describes and write the HDF5 result to ``output``.
@@ -346,7 +315,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     import warp as wp
 
     from .progress import Progress
-    from .recorder import ResultWriter
+    from .recorder import ResultWriter, check_output, stops_deferred
     from .solver import SolverRK4
 
     if not isinstance(config, Config):
@@ -440,39 +409,11 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
         raise
     finally:
-        with _stops_deferred():  # a second Ctrl-C must not cut the closing of what was recorded
+        with stops_deferred():  # a second Ctrl-C must not cut the closing of what was recorded
             if status != "complete":
                 _salvage_acquisition(writer, c)
             writer.close(status, summary)
     return RunResult(output, summary)
-
-
-@contextlib.contextmanager
-def _stops_deferred():
-    """Ctrl-C and SIGTERM held off while the result file is closed: each is answered with a line on stderr
-    and acted on (raised) once the file is closed. Outside the main thread signals are left alone."""
-    import signal
-    import sys
-
-    held = []
-
-    def hold(signum, frame):
-        held.append(signum)
-        print("\nwarpdamp: closing the result file with what was recorded; stopping once it is closed",
-              file=sys.stderr)
-
-    try:
-        previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread
-        yield
-        return
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
-    if held:
-        raise KeyboardInterrupt("SIGTERM" if signal.SIGTERM in held else "")
 
 
 # [-] fewest RK4 steps across the shortest elastic impact (at 1 m/s) below which a run is warned of (the

@@ -20,12 +20,14 @@ Layout (every dataset has a ``units`` attribute; arrays are case-first, time-las
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 
 import numpy as np
 
 from ._version import __version__
+from .errors import WarpdampError
 
 _RECORD = {  # name: units
     "modal_q": "m", "modal_qd": "m/s", "sensor_displacement": "m", "sensor_velocity": "m/s",
@@ -109,3 +111,62 @@ class ResultWriter:
             self.f.attrs["summary_json"] = json.dumps(summary)
         self.f.attrs["status"] = status
         self.f.close()
+
+
+def check_output(output, overwrite: bool = False):
+    """Refuse, before any work, an output that cannot be written: a folder that does not exist, a folder in
+    its place, or (unless ``overwrite``) an existing file, whose record would be lost."""
+    from pathlib import Path
+
+    if not isinstance(output, (str, Path)):
+        raise WarpdampError(f"the output must be a file path, got {type(output).__name__} {output!r:.40}")
+    out = Path(output)
+    if out.is_dir():
+        raise WarpdampError(f"cannot write {out}: it is a folder")
+    if not out.parent.is_dir():
+        raise WarpdampError(f"cannot write {out}: its folder {out.parent} does not exist")
+    if out.exists() and not overwrite:
+        raise WarpdampError(f"{out} exists ({_describe_result(out)}); write elsewhere (-o) or replace it "
+                            "with --overwrite (overwrite=True)")
+
+
+def _describe_result(path) -> str:
+    """What an existing output holds, in a few words (for the refusal to replace it)."""
+    import h5py
+
+    try:
+        with h5py.File(path, "r") as f:
+            a = f.attrs
+            t = f["record/time"] if "record" in f and "time" in f["record"] else None
+            rec = f", {float(t[-1]):.4g} s recorded" if t is not None and len(t) else ""
+            return f"a warpdamp result, {a.get('status', '?')}{rec}, created {a.get('created', '?')}"
+    except Exception:  # noqa: BLE001 - any other file
+        return "not a warpdamp result"
+
+
+@contextlib.contextmanager
+def stops_deferred():
+    """Ctrl-C and SIGTERM held off while the result file is closed: each is answered with a line on stderr
+    and acted on (raised) once the file is closed. Outside the main thread signals are left alone."""
+    import signal
+    import sys
+
+    held = []
+
+    def hold(signum, frame):
+        held.append(signum)
+        print("\nwarpdamp: closing the result file with what was recorded; stopping once it is closed",
+              file=sys.stderr)
+
+    try:
+        previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+    if held:
+        raise KeyboardInterrupt("SIGTERM" if signal.SIGTERM in held else "")

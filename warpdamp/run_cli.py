@@ -74,7 +74,8 @@ def _run(args) -> int:
 def _run_workers(args, config) -> int:
     import h5py
 
-    from .api import case_indices, check_output
+    from .api import case_indices
+    from .recorder import check_output
     from .errors import ConfigError
     from .workers import run_parts
 

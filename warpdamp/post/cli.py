@@ -90,7 +90,7 @@ def _merge_command(args) -> int:
 
     import h5py
 
-    from ..api import check_output
+    from ..recorder import check_output
     from .merge import merge_results
 
     check_output(args.output, args.overwrite)
