@@ -119,6 +119,15 @@ def test_compare_overlays_and_tabulates(result, tmp_path, capsys):
     for line in lines[1:]:
         r = dict(zip(head, line.split(",")))
         assert abs(float(r["df"])) < 1e-9 and abs(float(r["dzeta_rel"])) < 1e-8
+    # a test FRF with no resonance below --fmax: said, not an empty table
+    far = tmp_path / "far.csv"
+    f = np.arange(10000.0, 10100.0, 0.25)
+    np.savetxt(far, np.c_[f, np.ones_like(f), np.zeros_like(f)], delimiter=",", header="f,1Z re,1Z im",
+               comments="")
+    capsys.readouterr()
+    assert main(["compare", str(result), str(far), "--out", str(tmp_path / "c3")]) == 2
+    assert "no resonance of the test FRF (it covers 10000 to 10099.8 Hz)" in capsys.readouterr().err
+    assert not (tmp_path / "c3.md").exists()
 
 
 def test_bad_input_gives_one_line(tmp_path, capsys):

@@ -375,6 +375,10 @@ def _compare_command(args) -> int:
     if not 0 <= r_test < test.H.shape[0]:
         raise ConfigError("--test-response", f"{r_test} is outside 0..{test.H.shape[0] - 1}")
     test_rows, bands = _mode_rows(args, test, r_test)
+    if not test_rows:
+        raise ResultFileError(f"{args.test}: no resonance of the test FRF (it covers {test.f[0]:g} to "
+                              f"{test.f[-1]:g} Hz) was found below --fmax {args.fmax:g} Hz, so there is nothing "
+                              "to compare; name the modes' bands with --bands or raise --fmax")
     sim_rows, _ = _mode_rows(args, sim, r_sim, bands=bands)
     cmp = compare_modes(test_rows, sim_rows)
     prefix = Path(args.out) if args.out else Path(args.simulation).with_name(Path(args.simulation).stem + "_compare")
