@@ -84,7 +84,11 @@ def main(argv=None) -> int:
             try:
                 frf = h1(force, acc, fs, n_averages=args.averages, **kw)
             except ValueError:  # a shorter record: all the blocks it holds (the table says how many)
-                frf = h1(force, acc, fs, **kw)
+                try:
+                    frf = h1(force, acc, fs, **kw)
+                except ValueError as exc:
+                    print(f"paper_table4: error: {path}, case {c}: {exc}", file=sys.stderr)
+                    return 2
             H = frf.H[args.reference]
             label = f"{b} balls per cell ({path.name}, case {c})"
             curves.append((frf.f, H, label))

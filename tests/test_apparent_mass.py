@@ -68,3 +68,18 @@ def test_apparent_mass_cli(script, record, capsys):
     lines = capsys.readouterr().out.splitlines()
     assert "m_p = 0.004 kg" in lines[0] and len(lines) == 2 + 4
     assert float(lines[2].split()[1]) == pytest.approx(-M_E / 0.004, abs=0.01)
+
+
+def test_a_record_too_short_is_refused_not_read_as_nan(script, record, tmp_path):
+    """The first 3 s of the record (under the 1 s dropped and one 4 s block): a named error, not rows of NaN."""
+    short = tmp_path / "short.h5"
+    n = int(3 * FS)
+    with h5py.File(record) as f, h5py.File(short, "w") as g:
+        for name in ("record/sensor_velocity", "cells/force_z"):
+            g[name] = f[name][..., :n]
+        g["record"].attrs["sample_rate"] = FS
+        for name in ("cells/case", "particles/cell", "particles/mass", "modal/psi_sensors", "modal/mass",
+                     "modal/omega"):
+            g[name] = f[name][()]
+    with pytest.raises(ValueError, match="a record of 3 s; the apparent mass needs 5 s"):
+        script.apparent_mass(short)

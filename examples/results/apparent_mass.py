@@ -39,6 +39,9 @@ def apparent_mass(path, case: int = 0, bands=BANDS) -> tuple[float, list[dict]]:
     a5, f5 = resample_poly(acc, 1, down), resample_poly(force, 1, down)
     fs5, skip = fs / down, int(fs / down)
     n = int(4 * fs5)
+    if len(a5) - skip < n:  # 1 s dropped, then one 4 s block at least
+        raise ValueError(f"{path}: a record of {len(acc) / fs:.3g} s; the apparent mass needs 5 s at least "
+                         "(1 s dropped, one 4 s block)")
     fr, s_aa = welch(a5[skip:], fs5, nperseg=n, noverlap=n // 2)
     _, s_af = csd(a5[skip:], f5[skip:], fs5, nperseg=n, noverlap=n // 2)
     m = s_af / s_aa
