@@ -28,6 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
     ("run", "contact_precision", "float32", "subcycled coupling"),
     ("run", "contact_precision", "float16", "one of"),
     ("run", "contact_layout", "pairs", "one of"),
+    ("cells", "columns", 100, "wider than the beam's 80 mm"),  # once ran, cells off the beam
+    ("cells", "rows", 500, "past the clamped root"),  # once a traceback
+    ("cells", "tip_y", 2.0, "past the beam's tip"),
 ])
 def test_bad_values_name_the_key(section, key, value, words):
     with pytest.raises(ConfigError) as info:
@@ -316,3 +319,12 @@ def test_the_api_names_a_config_or_output_of_the_wrong_type():
         warpdamp.run(42, "x.h5", progress=False)
     with pytest.raises(warpdamp.WarpdampError, match="the output must be a file path, got NoneType"):
         warpdamp.run(None, None, progress=False)
+
+
+def test_a_listed_cell_off_the_beams_width_is_refused():
+    from warpdamp.api import build
+
+    with pytest.raises(ConfigError, match="cell 1 at x = 0.05 m reaches past the beam's edge") as info:
+        build(warpdamp.load_config({"cells": {"layout": "list", "positions": [[0.0, 0.84], [0.05, 0.84]]},
+                                    "run": {"duration": 1e-4, "settle_time": 0.0}}))
+    assert info.value.key == "cells.positions"

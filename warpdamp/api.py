@@ -56,22 +56,39 @@ def cell_positions(c: dict) -> np.ndarray:
     """Cell centres (x, y) [m], shape (n_cells, 2)."""
     from .geometry import patch_layout
 
+    from .errors import ConfigError
+
     cells = c["cells"]
     if c["rig"]["enabled"]:
         n = int(c["rig"]["cells"])
         return np.column_stack([np.arange(n) * 0.01, np.zeros(n)])
+    L, half_width = c["beam"]["length"], 0.5 * c["beam"]["width"]
+    # the cell's half extent across the beam: a hexagon of the patch has a vertex along x
+    half_x = cells["circumradius"] if cells["shape"] == "hexagon" else 0.5 * cells["size_x"]
     if cells["layout"] == "patch":
-        tip = cells["tip_y"] if cells["tip_y"] is not None else c["beam"]["length"]
+        tip = cells["tip_y"] if cells["tip_y"] is not None else L
+        if tip > L:
+            raise ConfigError("cells.tip_y", f"{tip} m lies past the beam's tip ({L} m)")
         x, y = patch_layout(cells["circumradius"], int(cells["columns"]), int(cells["rows"]), tip)
+        if np.min(y) < 0:
+            raise ConfigError("cells.rows", f"{int(cells['rows'])} rows from y = {tip} m reach y = {np.min(y):.4g} "
+                              "m, past the clamped root")
+        if np.max(np.abs(x)) + half_x > half_width * (1 + 1e-9):
+            raise ConfigError("cells.columns", f"{int(cells['columns'])} columns span "
+                              f"{2 * (np.max(np.abs(x)) + half_x) * 1e3:.4g} mm, wider than the beam's "
+                              f"{2 * half_width * 1e3:.4g} mm")
         return np.column_stack([x, y])
     pos = np.asarray(cells["positions"], dtype=np.float64)
     if pos.ndim == 1:
         pos = np.column_stack([np.zeros_like(pos), pos])
     if pos.ndim != 2 or pos.shape[1] != 2:
         raise WarpdampError("config key 'cells.positions': give [y, ...] or [[x, y], ...] in metres")
-    L = c["beam"]["length"]
     if np.any(pos[:, 1] < 0) or np.any(pos[:, 1] > L):
         raise WarpdampError(f"config key 'cells.positions': a cell lies outside the beam [0, {L}] m")
+    if np.any(np.abs(pos[:, 0]) + half_x > half_width * (1 + 1e-9)):
+        k = int(np.argmax(np.abs(pos[:, 0])))
+        raise ConfigError("cells.positions", f"cell {k} at x = {pos[k, 0]:g} m reaches past the beam's edge "
+                          f"(|x| + {half_x:g} m of cell > half the width, {half_width:g} m)")
     return pos
 
 
