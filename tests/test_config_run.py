@@ -328,3 +328,14 @@ def test_a_listed_cell_off_the_beams_width_is_refused():
         build(warpdamp.load_config({"cells": {"layout": "list", "positions": [[0.0, 0.84], [0.05, 0.84]]},
                                     "run": {"duration": 1e-4, "settle_time": 0.0}}))
     assert info.value.key == "cells.positions"
+
+
+def test_a_result_given_as_the_config_is_named(tmp_path):
+    h5 = tmp_path / "result.h5"
+    with h5py.File(h5, "w") as f:
+        f.attrs["status"] = "complete"
+    with pytest.raises(ConfigError, match="is an HDF5 file .a result"):
+        warpdamp.load_config(h5)
+    (tmp_path / "bin.toml").write_bytes(b"\xff\xfe\x00binary")
+    with pytest.raises(ConfigError, match="not a text file"):
+        warpdamp.load_config(tmp_path / "bin.toml")

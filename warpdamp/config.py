@@ -298,6 +298,10 @@ def load_config(source=None, overrides: dict | None = None) -> Config:
             raw = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError("<file>", f"{path} is not valid TOML: {exc}") from None
+        except UnicodeDecodeError:
+            what = ("an HDF5 file (a result? the config it was run with is its config_toml attribute)"
+                    if path.read_bytes()[:8] == b"\x89HDF\r\n\x1a\n" else "not a text file")
+            raise ConfigError("<file>", f"{path} is {what}; a config is a TOML file") from None
         name = str(path)
     for section, values in (overrides or {}).items():
         raw.setdefault(section, {}).update(values)
