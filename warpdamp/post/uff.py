@@ -299,7 +299,10 @@ def import_frf(path, kind: str | None = None, units: str | None = None, load_cas
     path = Path(path)
     if path.suffix.lower() in (".csv", ".txt"):
         return _checked(read_frf_csv(path, kind, units), path)
-    return _checked(frf_from_uff(read_uff58(path), kind, units, load_case), path)
+    try:
+        return _checked(frf_from_uff(read_uff58(path), kind, units, load_case), path)
+    except UffError as exc:  # named by its file once
+        raise exc if str(path) in str(exc) else UffError(f"{path}: {exc}") from None
 
 
 def _checked(frf: FrfResult, path) -> FrfResult:
