@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 import time as _time
 from dataclasses import dataclass, field
 
@@ -31,17 +30,11 @@ def case_indices(config: Config, selected: bool = True) -> list[int]:
 def case_configs(config: Config, selected: bool = True) -> list[dict]:
     """One config dict per case a run simulates (:func:`case_indices`; with ``selected=False`` every case of
     the sweep): the ``[sweep]`` lists applied one value at a time."""
-    sweep = config.data["sweep"]
-    if not sweep:
+    from .config import sweep_case
+
+    if not config.data["sweep"]:
         return [config.data]
-    out = []
-    for k in case_indices(config, selected):
-        c = copy.deepcopy(config.data)
-        for name, values in sweep.items():
-            section, _, key = name.partition(".")
-            c[section][key] = values[k]
-        out.append(c)
-    return out
+    return [sweep_case(config.data, k) for k in case_indices(config, selected)]
 
 
 def cell_shape(cells: dict):

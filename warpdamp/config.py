@@ -209,6 +209,15 @@ def _validate_sweep(sweep: dict, base: dict) -> dict:
     return dict(sweep)
 
 
+def sweep_case(data: dict, k: int) -> dict:
+    """The config dict of case ``k`` of ``data``'s ``[sweep]``: each swept key set to its ``k``-th value."""
+    case = copy.deepcopy(data)
+    for name, values in data["sweep"].items():
+        section, _, key = name.partition(".")
+        case[section][key] = values[k]
+    return case
+
+
 def _case_checks(c: dict):
     """:func:`_cross_checks` of every case of the sweep (a value that passes its own key's check may still
     not make a case: a fractional ball count, a drive position off the beam), named by the case."""
@@ -216,10 +225,7 @@ def _case_checks(c: dict):
     if not sweep:
         return
     for k in range(len(next(iter(sweep.values())))):
-        case = copy.deepcopy(c)
-        for name, values in sweep.items():
-            section, _, key = name.partition(".")
-            case[section][key] = values[k]
+        case = sweep_case(c, k)
         try:
             _cross_checks(case)
         except ConfigError as exc:
