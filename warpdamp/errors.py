@@ -12,3 +12,9 @@ class ConfigError(WarpdampError, ValueError):
         self.key = key
         self.reason = reason
         super().__init__(f"config key '{key}': {reason}")
+
+
+def with_path(path, message) -> str:
+    """``message`` named by its file once: as it is when it already holds ``path``, else after ``path: ``."""
+    message = str(message)
+    return message if str(path) in message else f"{path}: {message}"

@@ -11,7 +11,7 @@ import numbers
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, with_path
 from ..modal import EulerBernoulliCantilever, ModalModel, cantilever_roots
 
 #: Defaults of the ``[beam]`` section: the paper's Table 1 beam [SI units].
@@ -216,9 +216,7 @@ def _base_model(b: dict) -> ModalModel:
         try:
             m = read_mode_table(b["table"], mass_per_length=b["table_mass_per_length"] or None)
         except (OSError, ValueError) as exc:
-            msg = str(exc)  # the readers' messages start with the path; said once
-            msg = msg[len(str(b["table"])) + 2:] if msg.startswith(f"{b['table']}: ") else msg
-            raise ConfigError("beam.table", f"cannot read {b['table']!r}: {msg}") from exc
+            raise ConfigError("beam.table", with_path(b["table"], exc)) from exc
         if b["n_modes"]:
             if b["n_modes"] > m.n_modes:
                 raise ConfigError("beam.n_modes", f"the table has only {m.n_modes} modes")

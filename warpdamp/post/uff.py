@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import WarpdampError
+from ..errors import WarpdampError, with_path
 from .frf import KIND_ORDER, SI_UNITS, FrfResult, convert
 
 #: UFF 58 function types used here
@@ -301,8 +301,8 @@ def import_frf(path, kind: str | None = None, units: str | None = None, load_cas
         return _checked(read_frf_csv(path, kind, units), path)
     try:
         return _checked(frf_from_uff(read_uff58(path), kind, units, load_case), path)
-    except UffError as exc:  # named by its file once
-        raise exc if str(path) in str(exc) else UffError(f"{path}: {exc}") from None
+    except UffError as exc:
+        raise UffError(with_path(path, exc)) from None
 
 
 def _checked(frf: FrfResult, path) -> FrfResult:
