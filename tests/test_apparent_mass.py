@@ -66,7 +66,8 @@ def test_apparent_mass_of_a_dashpot(script, record):
 def test_apparent_mass_cli(script, record, capsys):
     assert script.main([str(record)]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert "m_p = 0.004 kg" in lines[0] and len(lines) == 2 + 4
+    assert "m_p = 0.004 kg" in lines[0] and len(lines) == 2 + 4 + 1
+    assert lines[-1].startswith("1Z acceleration RMS:")
     assert float(lines[2].split()[1]) == pytest.approx(-M_E / 0.004, abs=0.01)
 
 
@@ -83,3 +84,23 @@ def test_a_record_too_short_is_refused_not_read_as_nan(script, record, tmp_path)
             g[name] = f[name][()]
     with pytest.raises(ValueError, match="a record of 3 s; the apparent mass needs 5 s"):
         script.apparent_mass(short)
+
+
+def test_acceleration_bands_of_two_sines(script, tmp_path):
+    """Two sines, 3 g at 45 Hz and 50 g at 2 kHz: each band holds its sine's RMS (amplitude / sqrt 2), and the
+    band between holds next to nothing."""
+    t = np.arange(int(FS * 4) + 1) / FS
+    amp = np.array([3.0, 50.0]) * script.G
+    freq = np.array([45.0, 2000.0])
+    v = np.sum(amp[:, None] / (2 * np.pi * freq[:, None]) * np.sin(2 * np.pi * freq[:, None] * t), axis=0)
+    path = tmp_path / "sines.h5"
+    with h5py.File(path, "w") as f:
+        f.create_dataset("record/sensor_velocity", data=v[None, None, :])
+        f["record"].attrs["sample_rate"] = FS
+    total, rms = script.acceleration_bands(path)
+    # the interval-mean acceleration of a sine of frequency f is its amplitude times sinc(f / fs)
+    expect = amp / np.sqrt(2) * np.sinc(freq / FS)
+    assert rms[0] == pytest.approx(expect[0], rel=0.01)
+    assert rms[2] == pytest.approx(expect[1], rel=0.01)
+    assert rms[1] < 0.01 * expect[0]
+    assert total == pytest.approx(np.hypot(*expect), rel=0.01)

@@ -9,6 +9,9 @@ imaginary part is the dissipative part. In units of the particle mass m_p, it pr
 Im over each band. It also prints the damping ratio that Im M adds to a mode of modal mass m_k and shape
 psi at the cells, dzeta = psi^2 Im(M) / (2 m_k) (from the modal equation with the bed as a complex mass at
 the tip; the updated modes' masses are not all 1 kg). The band means are read as if the force, the acceleration and the shape all sat at 1Z.
+
+It also prints the RMS of the 1Z acceleration [g] in a few frequency bands, after the first 1 s: what
+shakes the bed. Most of it lies above 1 kHz, in modes no test table lists.
 """
 
 from __future__ import annotations
@@ -19,6 +22,26 @@ import sys
 import numpy as np
 
 BANDS = ((40.0, 50.0), (235.0, 248.0), (565.0, 585.0), (820.0, 850.0))
+RMS_BANDS = ((0.0, 100.0), (100.0, 1000.0), (1000.0, 5500.0))  # [Hz]
+G = 9.80665  # [m/s^2]
+
+
+def acceleration_bands(path, case: int = 0, bands=RMS_BANDS) -> tuple[float, list[float]]:
+    """RMS of the 1Z acceleration [m/s^2] after the first 1 s: over the whole record, and in each band
+    ``(lo, hi)`` [Hz] (from a Welch PSD of 1 s Hann blocks, 1 Hz lines; a band takes the lines lo <= f < hi)."""
+    import h5py
+    from scipy.signal import welch
+
+    with h5py.File(path, "r") as f:
+        fs = float(f["record"].attrs["sample_rate"])
+        acc = np.diff(f["record/sensor_velocity"][case, 0]) * fs
+    skip, n = int(fs), int(fs)
+    if len(acc) - skip < n:
+        raise ValueError(f"{path}: a record of {len(acc) / fs:.3g} s; the acceleration bands need 2 s at least "
+                         "(1 s dropped, one 1 s block)")
+    fr, s = welch(acc[skip:], fs, nperseg=n)
+    df = fr[1] - fr[0]
+    return float(np.std(acc[skip:])), [float(np.sqrt(np.sum(s[(fr >= lo) & (fr < hi)]) * df)) for lo, hi in bands]
 
 
 def apparent_mass(path, case: int = 0, bands=BANDS) -> tuple[float, list[dict]]:
@@ -67,6 +90,9 @@ def main(argv=None) -> int:
     for r in rows:
         print(f"{r['lo']:6.0f}-{r['hi']:<7.0f} {r['re'] / mp:11.3f} {r['im'] / mp:11.3f} {r['f_mode']:12.1f} "
               f"{r['m_k']:9.4f} {r['psi']:8.3f} {r['dzeta']:9.2e}")
+    total, rms = acceleration_bands(args.result, args.case)
+    print(f"1Z acceleration RMS: {total / G:.3g} g; " + ", ".join(
+        f"{lo:.0f}-{hi:.0f} Hz {a / G:.3g} g" for (lo, hi), a in zip(RMS_BANDS, rms)))
     return 0
 
 
