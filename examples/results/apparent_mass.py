@@ -26,6 +26,12 @@ RMS_BANDS = ((0.0, 100.0), (100.0, 1000.0), (1000.0, 5500.0))  # [Hz]
 G = 9.80665  # [m/s^2]
 
 
+def _tip_acceleration(f, case: int) -> tuple[float, np.ndarray]:
+    """The record's sample rate [Hz] and the 1Z interval-mean acceleration [m/s^2] of an open result."""
+    fs = float(f["record"].attrs["sample_rate"])
+    return fs, np.diff(f["record/sensor_velocity"][case, 0]) * fs
+
+
 def acceleration_bands(path, case: int = 0, bands=RMS_BANDS) -> tuple[float, list[float]]:
     """RMS of the 1Z acceleration [m/s^2] after the first 1 s: over the whole record, and in each band
     ``(lo, hi)`` [Hz] (from a Welch PSD of 1 s Hann blocks, 1 Hz lines; a band takes the lines lo <= f < hi)."""
@@ -33,8 +39,7 @@ def acceleration_bands(path, case: int = 0, bands=RMS_BANDS) -> tuple[float, lis
     from scipy.signal import welch
 
     with h5py.File(path, "r") as f:
-        fs = float(f["record"].attrs["sample_rate"])
-        acc = np.diff(f["record/sensor_velocity"][case, 0]) * fs
+        fs, acc = _tip_acceleration(f, case)
     skip, n = int(fs), int(fs)
     if len(acc) - skip < n:
         raise ValueError(f"{path}: a record of {len(acc) / fs:.3g} s; the acceleration bands need 2 s at least "
@@ -51,9 +56,8 @@ def apparent_mass(path, case: int = 0, bands=BANDS) -> tuple[float, list[dict]]:
     from scipy.signal import csd, resample_poly, welch
 
     with h5py.File(path, "r") as f:
-        fs = float(f["record"].attrs["sample_rate"])
+        fs, acc = _tip_acceleration(f, case)
         force = f["cells/force_z"][case][1:]  # the sample at t = 0 has no interval before it
-        acc = np.diff(f["record/sensor_velocity"][case, 0]) * fs
         mp = float(np.sum(f["particles/mass"][()][f["cells/case"][()][f["particles/cell"][()]] == case]))
         psi = f["modal/psi_sensors"][0]  # 1Z, in the model's units (modal masses /modal/mass)
         m_modal = f["modal/mass"][()]
