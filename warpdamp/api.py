@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import Config, load_config
-from .errors import WarpdampError
+from .errors import ConfigError, WarpdampError
 
 
 @dataclass
@@ -49,8 +49,6 @@ def cell_positions(c: dict) -> np.ndarray:
     """Cell centres (x, y) [m], shape (n_cells, 2)."""
     from .geometry import patch_layout
 
-    from .errors import ConfigError
-
     cells = c["cells"]
     if c["rig"]["enabled"]:
         n = int(c["rig"]["cells"])
@@ -75,9 +73,9 @@ def cell_positions(c: dict) -> np.ndarray:
     if pos.ndim == 1:
         pos = np.column_stack([np.zeros_like(pos), pos])
     if pos.ndim != 2 or pos.shape[1] != 2:
-        raise WarpdampError("config key 'cells.positions': give [y, ...] or [[x, y], ...] in metres")
+        raise ConfigError("cells.positions", "give [y, ...] or [[x, y], ...] in metres")
     if np.any(pos[:, 1] < 0) or np.any(pos[:, 1] > L):
-        raise WarpdampError(f"config key 'cells.positions': a cell lies outside the beam [0, {L}] m")
+        raise ConfigError("cells.positions", f"a cell lies outside the beam [0, {L}] m")
     if np.any(np.abs(pos[:, 0]) + half_x > half_width * (1 + 1e-9)):
         k = int(np.argmax(np.abs(pos[:, 0])))
         raise ConfigError("cells.positions", f"cell {k} at x = {pos[k, 0]:g} m reaches past the beam's edge "
@@ -89,8 +87,6 @@ def read_rig_history(path, duration: float):
     """A rig motion history from a CSV file with a header and columns ``t [s], z [m][, theta [rad]]``,
     uniformly sampled from t = 0 and covering ``duration`` [s]: returns (rate [Hz], z, theta)."""
     from pathlib import Path
-
-    from .errors import ConfigError
 
     p = Path(path)
     if not p.is_file():

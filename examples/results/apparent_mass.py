@@ -11,7 +11,7 @@ psi at the cells, dzeta = psi^2 Im(M) / (2 m_k) (from the modal equation with th
 the tip; the updated modes' masses are not all 1 kg). The band means are read as if the force, the acceleration and the shape all sat at 1Z.
 
 It also prints the RMS of the 1Z acceleration [g] in a few frequency bands, after the first 1 s: what
-shakes the bed. Most of it lies above 1 kHz, in modes no test table lists.
+shakes the bed. In the paper's case most of it lies above 1 kHz, in modes the test's table does not list.
 """
 
 from __future__ import annotations
