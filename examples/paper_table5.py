@@ -40,6 +40,8 @@ RATIO_TOLERANCE = 0.10
 
 def paper_row(mass_ratio: float):
     """The paper's Table 5 mass ratio nearest ``mass_ratio`` (within 10 %; 0 only for 0), or None."""
+    if not np.isfinite(mass_ratio):
+        return None
     if mass_ratio == 0.0:
         return 0.0
     near = min((r for r in PAPER_TABLE5 if r > 0), key=lambda r: abs(r - mass_ratio))
@@ -56,7 +58,8 @@ def _mass_ratios(path: Path, n_cases: int):
         cases = json.loads(fh.attrs["summary_json"])["cases"]
     if len(cases) != n_cases:
         raise ValueError(f"{path}: its summary lists {len(cases)} cases, its acquisition {n_cases}")
-    return [float(c.get("mass_ratio", 0.0)) if c.get("particles_per_cell", 0) else 0.0 for c in cases]
+    # a case with particles but no mass ratio (a rig case: no beam) pairs with no row of the paper
+    return [float(c.get("mass_ratio", np.nan)) if c.get("particles_per_cell", 0) else 0.0 for c in cases]
 
 
 def main(argv=None) -> int:
@@ -113,7 +116,7 @@ def main(argv=None) -> int:
                   f"| {fmt(r['peak_warpdamp'] / r['peak_paper'], '.2f')} |")
     # the frequency shift, bare beam -> highest mass ratio, where both are among the results
     bare = {r["mode"]: r["f_warpdamp"] for r in rows if r["mass_ratio"] == 0.0}
-    top = max((r["mass_ratio"] for r in rows), default=0.0)
+    top = max((r["mass_ratio"] for r in rows if np.isfinite(r["mass_ratio"])), default=0.0)
     if bare and top > 0.0:
         md += ["", f"Frequency shift, bare beam -> mass ratio {top:.3f} (paper: 0 -> 0.152):", "",
                "| mode | warpdamp [Hz] | paper [Hz] |", "|---:|---|---|"]

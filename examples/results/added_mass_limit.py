@@ -36,15 +36,24 @@ def main(argv=None) -> int:
 
     paths = sys.argv[1:] if argv is None else argv
     if not paths:
-        print(__doc__.strip().splitlines()[2].strip(), file=sys.stderr)
+        print("usage: python examples/results/added_mass_limit.py RESULT.h5 [RESULT.h5 ...]", file=sys.stderr)
         return 2
     for path in paths:
-        with h5py.File(path, "r") as fh:
+        try:
+            fh = h5py.File(path, "r")
+        except OSError as exc:
+            raise OSError(f"{path}: not an HDF5 result ({exc})") from None
+        with fh:
+            if "summary_json" not in fh.attrs or "config_toml" not in fh.attrs:
+                raise ValueError(f"{path}: not a warpdamp run result (no summary_json or config_toml attribute)")
             config = stored_config(fh.attrs)
             cases = json.loads(fh.attrs["summary_json"])["cases"]
         modal = build_modal_model(config.data["beam"])
         print(f"{path}: bare beam {' '.join(f'{f:.2f}' for f in modal.frequency_hz[:4])} Hz")
         for c, info in zip(case_configs(config), cases):
+            if c["rig"]["enabled"]:
+                print(f"  case {info['sweep_index']}: a rig case (no beam)")
+                continue
             y = cell_positions(c)[:, 1]
             m_bed = float(info.get("total_particle_mass", 0.0))
             f = rigid_frequencies(modal, y, np.full(len(y), m_bed / len(y)))
@@ -56,6 +65,6 @@ def main(argv=None) -> int:
 if __name__ == "__main__":
     try:
         raise SystemExit(main())
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, ValueError) as exc:
         print(f"added_mass_limit: error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
