@@ -60,8 +60,19 @@ def _cases(path: Path):
     return [(balls[c], force[c], acc[c], fs, names, force.shape[1] / fs, status) for c in range(force.shape[0])]
 
 
-def main(argv=None) -> int:
+def accelerance_h1(force, acc, fs, names, averages=None):
+    """H1 accelerance [g/N] as the paper's (Welch, Hann, 4 s blocks, 50 % overlap), at most ``averages`` blocks;
+    a shorter record uses all the blocks it holds (the FRF's ``n_averages`` says how many)."""
     from warpdamp.post.frf import h1
+
+    kw = dict(block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names)
+    try:
+        return h1(force, acc, fs, n_averages=averages, **kw)
+    except ValueError:  # a shorter record: all the blocks it holds
+        return h1(force, acc, fs, **kw)
+
+
+def main(argv=None) -> int:
     from warpdamp.post.modal_params import mode_table
     from warpdamp.post.plots import plot_frfs
 
@@ -80,15 +91,11 @@ def main(argv=None) -> int:
             print(f"paper_table4: error: {path}: no such file", file=sys.stderr)
             return 2
         for c, (b, force, acc, fs, names, rec_s, status) in enumerate(_cases(path)):
-            kw = dict(block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names)
             try:
-                frf = h1(force, acc, fs, n_averages=args.averages, **kw)
-            except ValueError:  # a shorter record: all the blocks it holds (the table says how many)
-                try:
-                    frf = h1(force, acc, fs, **kw)
-                except ValueError as exc:
-                    print(f"paper_table4: error: {path}, case {c}: {exc}", file=sys.stderr)
-                    return 2
+                frf = accelerance_h1(force, acc, fs, names, args.averages)
+            except ValueError as exc:
+                print(f"paper_table4: error: {path}, case {c}: {exc}", file=sys.stderr)
+                return 2
             H = frf.H[args.reference]
             label = f"{b} balls per cell ({path.name}, case {c})"
             curves.append((frf.f, H, label))

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import paper_table4  # its reader and mode bands
+import paper_table4  # its reader, H1 and mode bands
 
 # Table 5: mass ratio -> (mode 1, mode 2, mode 3) 1Z accelerance peak [g/N]
 PAPER_TABLE5 = {0.0: (10.8, 26.9, 35.5), 0.019: (5.5, 19.9, 32.7), 0.038: (3.5, 15.7, 29.5),
@@ -63,7 +63,6 @@ def _mass_ratios(path: Path, n_cases: int):
 
 
 def main(argv=None) -> int:
-    from warpdamp.post.frf import h1
     from warpdamp.post.modal_params import mode_table
     from warpdamp.post.plots import plot_frfs
 
@@ -83,15 +82,11 @@ def main(argv=None) -> int:
             return 2
         cases = paper_table4._cases(path)
         for c, ((b, force, acc, fs, names, rec_s, status), mr) in enumerate(zip(cases, _mass_ratios(path, len(cases)))):
-            kw = dict(block_s=4.0, overlap=0.5, kind="accelerance", units="g/N", labels=names)
             try:
-                frf = h1(force, acc, fs, n_averages=args.averages, **kw)
-            except ValueError:  # a shorter record: all the blocks it holds (the table says how many)
-                try:
-                    frf = h1(force, acc, fs, **kw)
-                except ValueError as exc:
-                    print(f"paper_table5: error: {path}, case {c}: {exc}", file=sys.stderr)
-                    return 2
+                frf = paper_table4.accelerance_h1(force, acc, fs, names, args.averages)
+            except ValueError as exc:
+                print(f"paper_table5: error: {path}, case {c}: {exc}", file=sys.stderr)
+                return 2
             H = frf.H[args.reference]
             curves.append((frf.f, H, f"mass ratio {mr:.3f} ({path.name}, case {c})"))
             ref = paper_row(mr)
