@@ -74,7 +74,6 @@ def accelerance_h1(force, acc, fs, names, averages=None):
 
 def main(argv=None) -> int:
     from warpdamp.post.modal_params import mode_table
-    from warpdamp.post.plots import plot_frfs
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="+", help="result files of 'warpdamp run'")
@@ -124,16 +123,24 @@ def main(argv=None) -> int:
                   f"| {fmt(r['f_warpdamp'], '.2f')} | {fmt(r['zeta_test'], '.3f')} | {fmt(r['zeta_paper'], '.3f')} "
                   f"| {fmt(r['zeta_warpdamp'], '.4f')}{' (coarse)' if r['coarse'] else ''} | {fmt(ratio, '.2f')} "
                   f"| {fmt(r['peak_warpdamp'], '.3g')} |")
+    write_table(args.out, md, rows, curves, f_max=1000.0)
+    return 0
+
+
+def write_table(prefix: str, md: list[str], rows: list[dict], curves, f_max: float) -> None:
+    """Write ``PREFIX.md`` (the lines ``md``), ``PREFIX.csv`` (``rows``) and ``PREFIX.png`` (the 1Z FRFs
+    ``curves`` up to ``f_max`` [Hz]), and print the table."""
+    from warpdamp.post.plots import plot_frfs
+
     text = "\n".join(md) + "\n"
-    Path(f"{args.out}.md").write_text(text)
-    with open(f"{args.out}.csv", "w", newline="") as fh:
+    Path(f"{prefix}.md").write_text(text)
+    with open(f"{prefix}.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["result"])
         w.writeheader()
         w.writerows(rows)
-    plot_frfs(curves, f"{args.out}.png", f_range=(0.0, 1000.0), units="g/N", title="1Z accelerance, H1")
+    plot_frfs(curves, f"{prefix}.png", f_range=(0.0, f_max), units="g/N", title="1Z accelerance, H1")
     print(text)
-    print(f"wrote {args.out}.md, {args.out}.csv, {args.out}.png")
-    return 0
+    print(f"wrote {prefix}.md, {prefix}.csv, {prefix}.png")
 
 
 if __name__ == "__main__":

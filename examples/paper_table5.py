@@ -19,7 +19,6 @@ highest mass ratio (mode 1: 45.5 -> 36.0 Hz, mode 2: 241.5 -> 232.0 Hz, mode 3: 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import sys
 from pathlib import Path
@@ -27,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import paper_table4  # its reader, H1 and mode bands
+import paper_table4  # its reader, H1, mode bands and table writer
 
 # Table 5: mass ratio -> (mode 1, mode 2, mode 3) 1Z accelerance peak [g/N]
 PAPER_TABLE5 = {0.0: (10.8, 26.9, 35.5), 0.019: (5.5, 19.9, 32.7), 0.038: (3.5, 15.7, 29.5),
@@ -64,7 +63,6 @@ def _mass_ratios(path: Path, n_cases: int):
 
 def main(argv=None) -> int:
     from warpdamp.post.modal_params import mode_table
-    from warpdamp.post.plots import plot_frfs
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("results", nargs="+", help="result files of 'warpdamp run'")
@@ -119,15 +117,7 @@ def main(argv=None) -> int:
             if r["mass_ratio"] == top and r["mode"] in bare:
                 p0, p1 = PAPER_SHIFT[r["mode"]]
                 md.append(f"| {r['mode']} | {bare[r['mode']]:.2f} -> {r['f_warpdamp']:.2f} | {p0:.1f} -> {p1:.1f} |")
-    text = "\n".join(md) + "\n"
-    Path(f"{args.out}.md").write_text(text)
-    with open(f"{args.out}.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["result"])
-        w.writeheader()
-        w.writerows(rows)
-    plot_frfs(curves, f"{args.out}.png", f_range=(0.0, 700.0), units="g/N", title="1Z accelerance, H1")
-    print(text)
-    print(f"wrote {args.out}.md, {args.out}.csv, {args.out}.png")
+    paper_table4.write_table(args.out, md, rows, curves, f_max=700.0)
     return 0
 
 

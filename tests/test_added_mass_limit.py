@@ -1,11 +1,11 @@
 """``examples/results/added_mass_limit.py``: the rigid added-mass frequencies of a cantilever with a tip mass
 against the exact root of the Euler-Bernoulli tip-mass frequency equation (an independent reference)."""
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
 import pytest
+from paths import script_module
 from scipy.optimize import brentq
 
 from warpdamp.modal import EulerBernoulliCantilever
@@ -14,10 +14,7 @@ SCRIPT = Path(__file__).resolve().parents[1] / "examples" / "results" / "added_m
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("added_mass_limit", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return script_module(SCRIPT)
 
 
 def _tip_mass_root(mu, k):

@@ -3,12 +3,12 @@ mode, from a result: checked on a record whose cell force is a known mass and da
 acceleration, against the dashpot's exact discrete transfer function and the added damping of a dashpot at
 a mode's point, psi^2 c / (2 m_k omega_k)."""
 
-import importlib.util
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from paths import script_module
 
 SCRIPT = Path(__file__).resolve().parents[1] / "examples" / "results" / "apparent_mass.py"
 FS, DURATION = 50000.0, 9.0  # record rate [Hz], length [s] (1 s skipped, then 4 s blocks at 50 % overlap)
@@ -19,10 +19,7 @@ MODAL_MASS, PSI = np.array([0.94, 1.1, 1.3, 1.0]), np.array([4.0, 3.8, 3.6, 3.5]
 
 @pytest.fixture(scope="module")
 def script():
-    spec = importlib.util.spec_from_file_location("apparent_mass", SCRIPT)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return script_module(SCRIPT)
 
 
 @pytest.fixture(scope="module")

@@ -2,26 +2,22 @@
 it reads the four modes of a known linear system (frequency, half-power damping) into the right rows."""
 
 import csv
-import importlib.util
 import json
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
+from paths import SHARED, script_module
 
 import warpdamp
-from paths import SHARED
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_table4.py"
 TABLES = SHARED / "reference" / "paper_tables.json"
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("paper_table4", EXAMPLE)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return script_module(EXAMPLE)
 
 
 @pytest.mark.skipif(not TABLES.is_file(), reason="the shared reference tables are not beside this checkout")

@@ -2,14 +2,13 @@
 case with the paper's row by mass ratio, and it reads the peaks of a known linear system."""
 
 import csv
-import importlib.util
 import json
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
-from paths import SHARED
+from paths import SHARED, script_module
 from test_paper_table4 import _accelerance
 
 import warpdamp
@@ -20,10 +19,7 @@ G = 9.80665
 
 
 def _script():
-    spec = importlib.util.spec_from_file_location("paper_table5", EXAMPLE)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return script_module(EXAMPLE)
 
 
 @pytest.mark.skipif(not TABLES.is_file(), reason="the shared reference tables are not beside this checkout")
