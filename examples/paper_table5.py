@@ -8,7 +8,9 @@ over the bare beam's mass) from the run's summary, estimates the H1 accelerance 
 (1Z) as the paper did (Welch, Hann, 4 s blocks, 50 % overlap), reads modes 1-3 in the fixed bands of
 ``paper_table4.py`` (peak line and its frequency), and puts each peak beside the paper's value for the
 nearest of its mass ratios (within 10 %). It writes ``PREFIX.md`` (the table), ``PREFIX.csv`` and
-``PREFIX.png`` (the FRFs of all cases).
+``PREFIX.png`` (the FRFs of all cases). Where several cases pair with one row, as in the paper's constant-mass
+study (Sec. 3.8, ``examples/study_constant_mass.toml``: the same bed mass as 12, 6 or 3 balls), it adds each
+mode's spread in frequency and peak over those cases; the paper finds no shift and no significant change.
 
 The paper's values are those of Ahmad, Ranganath and Ghosal, J. Sound Vib. 2017, Table 5 and Sec. 3.6:
 12 acrylic balls of 1 mm radius in each of the 80 cells give a mass ratio of 0.019; the other ratios
@@ -59,6 +61,27 @@ def _mass_ratios(path: Path, n_cases: int):
         raise ValueError(f"{path}: its summary lists {len(cases)} cases, its acquisition {n_cases}")
     # a case with particles but no mass ratio (a rig case: no beam) pairs with no row of the paper
     return [float(c.get("mass_ratio", np.nan)) if c.get("particles_per_cell", 0) else 0.0 for c in cases]
+
+
+def same_ratio_spread(rows) -> list[str]:
+    """Markdown lines: for each paper row that several particle cases pair with (the constant-mass study of
+    Sec. 3.8, e.g. ``examples/results/cpu_constant_mass_10s.toml``), the spread of each mode's frequency
+    and peak over those cases. The paper finds no frequency shift and no significant change in the peaks."""
+    out = []
+    for ref in sorted({r["paper_mass_ratio"] for r in rows if r["balls"] and np.isfinite(r["paper_mass_ratio"])}):
+        group = [r for r in rows if r["balls"] and r["paper_mass_ratio"] == ref]
+        balls = sorted({r["balls"] for r in group}, reverse=True)
+        if len({(r["result"], r["case"]) for r in group}) < 2:
+            continue
+        out += ["", f"Cases at one mass ratio (paper's row {ref:.3f}; balls per cell {', '.join(map(str, balls))}; "
+                "the paper's Sec. 3.8: no frequency shift, no significant change in the peaks):", "",
+                "| mode | f warpdamp [Hz], min - max | peak warpdamp [g/N], min - max | max / min |",
+                "|---:|---|---|---:|"]
+        for m in sorted({r["mode"] for r in group}):
+            f = [r["f_warpdamp"] for r in group if r["mode"] == m]
+            p = [r["peak_warpdamp"] for r in group if r["mode"] == m]
+            out.append(f"| {m} | {min(f):.2f} - {max(f):.2f} | {min(p):.3g} - {max(p):.3g} | {max(p) / min(p):.2f} |")
+    return out
 
 
 def main(argv=None) -> int:
@@ -117,6 +140,7 @@ def main(argv=None) -> int:
             if r["mass_ratio"] == top and r["mode"] in bare:
                 p0, p1 = PAPER_SHIFT[r["mode"]]
                 md.append(f"| {r['mode']} | {bare[r['mode']]:.2f} -> {r['f_warpdamp']:.2f} | {p0:.1f} -> {p1:.1f} |")
+    md += same_ratio_spread(rows)
     paper_table4.write_table(args.out, md, rows, curves, f_max=700.0)
     return 0
 

@@ -84,3 +84,26 @@ def test_the_script_reads_the_peaks_and_the_shift_of_known_linear_systems(tmp_pa
     text = (tmp_path / "t5.md").read_text()
     assert "| 1 | 45.50 -> 38.00 | 45.5 -> 36.0 |" in text
     assert (tmp_path / "t5.png").stat().st_size > 0
+
+
+def test_cases_at_one_mass_ratio_are_summarized_by_their_spread(tmp_path):
+    """The constant-mass study (Sec. 3.8): two cases that pair with one row (12 and 6 balls at ratio 0.0193)
+    get a spread table, each mode's frequency range and its peaks' max / min within 3 % of the exact FRFs';
+    a single case per row gets none."""
+    a = _result(tmp_path / "a.h5", [(45.5, 0.03), (241.5, 0.02), (575.0, 0.011)], 0.0193, per_cell=12)
+    b = _result(tmp_path / "b.h5", [(44.0, 0.05), (240.0, 0.03), (575.0, 0.011)], 0.0193, per_cell=6)
+    mod = _script()
+    assert mod.main([str(tmp_path / "a.h5"), str(tmp_path / "b.h5"), "--out", str(tmp_path / "t")]) == 0
+    text = (tmp_path / "t.md").read_text()
+    assert "paper's row 0.019; balls per cell 12, 6" in text
+    lines = {int(s.split("|")[1]): s for s in text.splitlines() if s.count("|") == 5 and s[2].isdigit()}
+    assert sorted(lines) == [1, 2, 3]
+    for k in range(3):
+        cells = [c.strip() for c in lines[k + 1].split("|")[1:-1]]
+        f_lo, f_hi = (float(x) for x in cells[1].split(" - "))
+        fa, pa = _exact_peak(a[k][0], a)
+        fb, pb = _exact_peak(b[k][0], b)
+        assert abs(f_lo - min(fa, fb)) <= 0.5 and abs(f_hi - max(fa, fb)) <= 0.5
+        assert float(cells[3]) == pytest.approx(max(pa, pb) / min(pa, pb), rel=0.03)
+    assert mod.main([str(tmp_path / "a.h5"), "--out", str(tmp_path / "one")]) == 0
+    assert "Cases at one mass ratio" not in (tmp_path / "one.md").read_text()
