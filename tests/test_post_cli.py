@@ -184,3 +184,47 @@ def test_tables_text_forms():
     assert comparison_csv(cmp).splitlines()[0].endswith("df,dzeta_rel,dpeak_rel")
     with pytest.raises(ValueError):
         compare_modes(test, comp[:1])
+
+
+def test_frf_bands_follow_the_results_beam_modes(tmp_path):
+    """A mode damped to a shoulder (mode 1 at zeta 0.15, as the heaviest Table 5 bed makes it) has no peak of
+    10 dB prominence, so bands from the peaks would drop it and number mode 2 as mode 1. With the result's
+    ``modal/omega`` the table keeps four modes in the beam's order, each peak line within 0.5 % of its mode;
+    without a beam (a rig result) the bands still come from the peaks."""
+    from warpdamp.post.modal_params import auto_bands
+
+    zeta = np.array([0.15, 0.016, 0.011, 0.017])
+    t, force, acc = _acquisition(zeta, 3)
+    path = tmp_path / "heavy.h5"
+    with h5py.File(path, "w") as fh:
+        g = fh.create_group("acquisition")
+        g.create_dataset("time", data=t).attrs["units"] = "s"
+        g.create_dataset("force", data=force[None]).attrs["units"] = "N"
+        g.create_dataset("acceleration", data=acc[None]).attrs["units"] = "m/s^2"
+        g.attrs["sample_rate"] = 5000.0
+        fh.create_dataset("modal/omega", data=2 * np.pi * F_TEST).attrs["units"] = "rad/s"
+    assert main(["frf", str(path), "--out", str(tmp_path / "m")]) == 0
+    md = (tmp_path / "m_modes.md").read_text()
+    rows = _table_rows(md, 0)
+    assert [int(r[0]) for r in rows] == [1, 2, 3, 4]
+    for i in (1, 2, 3):
+        assert float(rows[i][1]) == pytest.approx(F_TEST[i], rel=0.005)
+    assert 0.8 * F_TEST[0] < float(rows[0][1]) < 1.3 * F_TEST[0]
+    # the same FRF read by its peaks loses mode 1 (what the beam's bands guard against)
+    with h5py.File(tmp_path / "m_frf.h5", "r") as fh:
+        f, H = fh["frf/f"][()], fh["frf/H"][0, 0]
+    peaks = auto_bands(f, H, (5.0, 1000.0))
+    assert len(peaks) == 3 and peaks[0][0] > F_TEST[0]
+    with h5py.File(path, "a") as fh:
+        del fh["modal"]
+    assert main(["frf", str(path), "--out", str(tmp_path / "r")]) == 0
+    assert len(_table_rows((tmp_path / "r_modes.md").read_text(), 0)) == 3
+
+
+def test_modal_bands_split_midway_and_reach_down_for_added_mass():
+    from warpdamp.post.modal_params import modal_bands
+
+    bands = modal_bands([241.7, 45.6, 575.0, 835.5, 1500.0], (5.0, 1000.0))
+    assert bands == [(22.8, pytest.approx(143.65)), (pytest.approx(143.65), pytest.approx(408.35)),
+                     (pytest.approx(408.35), pytest.approx(705.25)), (pytest.approx(705.25), 1000.0)]
+    assert modal_bands([45.6, 241.7], (100.0, 1000.0)) == [(pytest.approx(143.65), pytest.approx(241.7 * 1.3))]

@@ -110,7 +110,8 @@ def _analysis_args(p):
     p.add_argument("--averages", type=int, help="use only this many blocks (paper: 16) [all]")
     p.add_argument("--kind", choices=("accelerance", "mobility", "receptance"), default="accelerance",
                    help="FRF kind [accelerance, in g/N]")
-    p.add_argument("--bands", help="mode bands in Hz, 'lo:hi,lo:hi,...' [found from the peaks]")
+    p.add_argument("--bands", help="mode bands in Hz, 'lo:hi,lo:hi,...' [frf: around the result's beam modes; "
+                   "compare, and a result with no beam: found from the peaks]")
     p.add_argument("--fmax", type=float, default=1000.0, help="upper frequency of tables and plots [Hz] [1000]")
     p.add_argument("--leakage-fit", action="store_true",
                    help="curve fit with the Welch window's leakage modelled (for modes spanning few lines)")
@@ -302,8 +303,17 @@ def _frf_command(args) -> int:
           f"overlap, {frfs[min(frfs)].n_averages} averages, {1 / args.block:g} Hz lines, {fs:g} S/s; "
           f"reference sensor {names[args.reference] if args.reference < len(names) else args.reference}.", ""]
     labels = case_labels(result, len(force))
+    bands = None
+    if not args.bands:
+        f_beam = beam_mode_frequencies(result)
+        if f_beam is not None:
+            from .modal_params import modal_bands
+
+            bands = modal_bands(f_beam, (max(2 * frfs[min(frfs)].df, 5.0), args.fmax))
+            md += [f"Mode bands around the beam's {len(bands)} modes below {args.fmax:g} Hz (modal/omega; "
+                   "midway between neighbours): " + ", ".join(f"{lo:.1f}-{hi:.1f}" for lo, hi in bands) + " Hz.", ""]
     for c, frf in frfs.items():
-        rows, _ = _mode_rows(args, frf, args.reference)
+        rows, _ = _mode_rows(args, frf, args.reference, bands=bands)
         md.append(mode_table_markdown(rows, units=frf.units, title=labels[c]))
     md_path = Path(f"{prefix}_modes.md")
     md_path.write_text("\n".join(md))
@@ -318,6 +328,17 @@ def _frf_command(args) -> int:
                           description=f"warpdamp {result.name} case {c}")
         print(f"wrote {args.uff}")
     return 0
+
+
+def beam_mode_frequencies(path):
+    """The beam's mode frequencies [Hz] stored in a result (``modal/omega``), or None (a rig result: no beam)."""
+    import h5py
+
+    with h5py.File(path, "r") as fh:
+        if "modal/omega" not in fh:
+            return None
+        f = np.asarray(fh["modal/omega"][()], dtype=np.float64) / (2.0 * np.pi)
+    return f if f.size else None
 
 
 def case_labels(path, n_cases: int) -> list[str]:

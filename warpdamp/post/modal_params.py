@@ -272,3 +272,30 @@ def auto_bands(f, H, f_range=(10.0, 1000.0), prominence_db: float = 10.0, max_mo
         half = min(x for x in (fc - lo if lo else None, hi - fc if hi else None, 0.3 * fc) if x is not None)
         bands.append((max(f_range[0], lo if lo else fc - half), min(f_range[1], hi if hi else fc + half)))
     return bands
+
+
+def modal_bands(f_modes, f_range=(10.0, 1000.0)):
+    """Bands around known mode frequencies (e.g. the bare beam's, from a result's ``modal/omega``) in ``f_range``.
+
+    Interior edges lie midway between neighbouring modes. The first band reaches down to half its mode's
+    frequency (particles lower a mode by their added mass: the paper's heaviest bed moves mode 1 from 45.5 to
+    36.0 Hz) and the last up to midway to the next mode, or 1.3 times its frequency; all clipped to ``f_range``. Unlike
+    :func:`auto_bands` this needs no resonance peak, so a mode damped to a shoulder keeps its number, and noise
+    peaks of a short record (low coherence) add no modes.
+
+    Args:
+        f_modes: mode frequencies [Hz], any order (modes outside ``f_range`` bound the outer bands only)
+
+    Returns:
+        list of (f_lo, f_hi) [Hz], one per mode in ``f_range``, in frequency order
+    """
+    fm = np.sort(np.asarray(f_modes, dtype=np.float64).ravel())
+    fm = fm[np.isfinite(fm) & (fm > 0)]
+    inside = fm[(fm >= f_range[0]) & (fm <= f_range[1])]
+    bands = []
+    for i, fc in enumerate(inside):
+        below, above = fm[fm < fc], fm[fm > fc]
+        lo = 0.5 * (below[-1] + fc) if below.size else 0.5 * fc
+        hi = 0.5 * (above[0] + fc) if above.size else 1.3 * fc
+        bands.append((max(f_range[0], lo), min(f_range[1], hi)))
+    return bands
