@@ -176,6 +176,10 @@ def test_tables_text_forms():
     md = mode_table_markdown(test, title="test")
     assert "| 1 | 45.00 | 10.8 | 0.0310 | 5.6 | 45.10 | 0.0300 |" in md
     assert "| 2 | 240.00 | 26.86 | 0.0200 | 19.0 | - | - |" in md  # no fit: a dash, not 'nan'
+    assert "differ" not in md  # 0.031 against 0.030
+    flagged = mode_table_markdown([ModeEstimate(1, 43.5, 0.88, 0.0366, 12.7, 39.98, 0.1889)])
+    assert "half-power and fit differ 5.2x" in flagged  # the heaviest Table 5 bed's mode 1, 3 averages
+    assert "differ" not in mode_table_markdown([ModeEstimate(1, 41.25, 1.15, 0.0795, 26.2, 40.08, 0.1202)])
     assert mode_table_csv(test).splitlines()[0].startswith("mode,f_peak,peak,zeta_half_power")
     cmp = compare_modes(test, comp)
     assert cmp[1].df == pytest.approx(1.5) and cmp[1].dzeta_rel == pytest.approx(0.05)

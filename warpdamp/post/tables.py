@@ -56,13 +56,32 @@ def _fmt(x, spec):
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
 
 
+FIT_DISAGREEMENT = 2.0
+"""A half-power damping and a curve fit's further apart than this factor are flagged in the mode table. On a
+clean mode of many lines both lie within 5 % of the truth (tests/test_post_cli.py); a noisy top of a short
+record, or a mode damped to a shoulder, can cross the half-power level next to its peak line and read several
+times low (the heaviest Table 5 bed's mode 1 in 3 averages: 0.037 half-power, 0.19 fitted)."""
+
+
+def half_power_fit_ratio(r) -> float:
+    """max / min of a row's half-power and fitted damping (nan where either is missing or not positive)."""
+    a, b = r.zeta_half_power, r.zeta_fit
+    if not (np.isfinite(a) and np.isfinite(b) and a > 0 and b > 0):
+        return float("nan")
+    return max(a, b) / min(a, b)
+
+
 def mode_table_markdown(rows, units: str = "g/N", title: str | None = None) -> str:
     """Markdown table of :class:`~warpdamp.post.modal_params.ModeEstimate` rows."""
     out = [f"**{title}**", ""] if title else []
     out.append(f"| Mode | f peak [Hz] | peak [{units}] | zeta half-power | lines | f fit [Hz] | zeta fit | note |")
     out.append("|---:|---:|---:|---:|---:|---:|---:|:---|")
     for r in rows:
-        note = f"< {MIN_HALF_POWER_LINES} lines: coarse" if r.coarse else ""
+        notes = [f"< {MIN_HALF_POWER_LINES} lines: coarse"] if r.coarse else []
+        ratio = half_power_fit_ratio(r)
+        if ratio > FIT_DISAGREEMENT:
+            notes.append(f"half-power and fit differ {ratio:.1f}x: noisy top or shoulder, read with care")
+        note = "; ".join(notes)
         out.append(f"| {r.mode} | {_fmt(r.f_peak, '.2f')} | {_fmt(r.peak, '.4g')} "
                    f"| {_fmt(r.zeta_half_power, '.4f')} | {_fmt(r.n_lines_half_power, '.1f')} "
                    f"| {_fmt(r.f_fit, '.2f')} | {_fmt(r.zeta_fit, '.4f')} | {note} |")
