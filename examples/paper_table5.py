@@ -109,7 +109,7 @@ def main(argv=None) -> int:
                 print(f"paper_table5: error: {path}, case {c}: {exc}", file=sys.stderr)
                 return 2
             H = frf.H[args.reference]
-            curves.append((frf.f, H, f"mass ratio {mr:.3f} ({path.name}, case {c})"))
+            curves.append((frf.f, H, f"mass ratio {mr:.3f}, {b} balls ({path.name}, case {c})"))
             ref = paper_row(mr)
             for est in mode_table(frf.f, H, BANDS, kind="accelerance", fit=False, warn=False):
                 m = est.mode
@@ -133,7 +133,8 @@ def main(argv=None) -> int:
     # the frequency shift, bare beam -> highest mass ratio, where both are among the results
     bare = {r["mode"]: r["f_warpdamp"] for r in rows if r["mass_ratio"] == 0.0}
     top = max((r["mass_ratio"] for r in rows if np.isfinite(r["mass_ratio"])), default=0.0)
-    if bare and top > 0.0:
+    at_top = {(r["result"], r["case"]) for r in rows if r["mass_ratio"] == top}
+    if bare and top > 0.0 and len(at_top) == 1:  # several cases at the top ratio: the spread table below
         md += ["", f"Frequency shift, bare beam -> mass ratio {top:.3f} (paper: 0 -> 0.152):", "",
                "| mode | warpdamp [Hz] | paper [Hz] |", "|---:|---|---|"]
         for r in rows:
