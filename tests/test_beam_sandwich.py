@@ -53,7 +53,7 @@ def test_very_stiff_core_via_config_reaches_eb():
     np.testing.assert_allclose(beta_l, BETA_L, rtol=1e-4)
 
 
-def timoshenko_exact_frequencies(sec, length, n, tip_mass=0.0):
+def timoshenko_exact_frequencies(sec, length, n, tip_mass=0.0, f_max=1400.0):
     """Clamped-free Timoshenko beam: roots of det of the free-end block of the 4x4 transfer matrix of
     w' = theta + V/kGA, theta' = M/EI, M' = -V - rhoI w^2 theta, V' = -rhoA w^2 w (+ tip mass at L)."""
     def det(f):
@@ -65,7 +65,7 @@ def timoshenko_exact_frequencies(sec, length, n, tip_mass=0.0):
         c = T[:, 2:]
         rows = np.array([c[2], c[3] - tip_mass * w2 * c[0]])
         return np.linalg.det(rows / np.abs(rows).max())
-    fs = np.linspace(1.0, 1400.0, 14000)
+    fs = np.linspace(1.0, f_max, int(10 * f_max))
     d = np.array([det(f) for f in fs])
     roots = [brentq(det, fs[k], fs[k + 1], xtol=1e-10) for k in np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))]
     return np.array(roots[:n])
@@ -165,3 +165,30 @@ def test_modes_below_max_frequency(max_frequency):
     assert np.all(m.frequency_hz < max_frequency)
     m_all = build_modal_model({"max_frequency": 2 * max_frequency})
     assert m_all.frequency_hz[m.n_modes] >= max_frequency
+
+
+def test_the_mesh_warning_guards_one_percent_in_frequency():
+    """``beam.n_elements`` too coarse for the retained modes is warned of (before a run, and by ``warpdamp
+    modes``); where it is not, every mode is within 1 % of the exact Timoshenko cantilever (13 modes to 5.6 kHz,
+    the default model's count)."""
+    from warpdamp.beam.builder import mesh_warning
+
+    sec = table1_section()
+    exact = timoshenko_exact_frequencies(sec, L, 13, f_max=6000.0)
+    assert exact.size == 13
+    silent = 0
+    for ne in (4, 8, 16, 24, 32, 48, 64, 160):
+        for n in (4, 8, 13):
+            if n > 2 * ne:
+                continue
+            err = np.abs(SandwichBeamModes(sec, L, n_elements=ne, n_modes=n).frequency_hz / exact[:n] - 1).max()
+            msg = mesh_warning({"n_elements": ne}, n)
+            if msg is None:
+                silent += 1
+                assert err < 0.01, (ne, n, err)
+            else:
+                assert f"beam.n_elements = {ne}" in msg and "beam.n_elements >=" in msg
+    assert silent >= 8
+    assert mesh_warning({"n_elements": 16}, 13) is not None  # 20 % off in mode 13
+    assert mesh_warning({}, 13) is None  # the default, 160 elements
+    assert mesh_warning({"model": "euler_bernoulli", "n_elements": 2}, 13) is None

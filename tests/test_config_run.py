@@ -314,6 +314,21 @@ def test_a_time_step_too_coarse_for_the_impacts_is_warned_before_any_work(device
             assert ("warning_time_step" in f.attrs) == warned
 
 
+def test_a_beam_mesh_too_coarse_for_its_modes_is_warned_and_kept_in_the_file(tmp_path, capsys):
+    """16 elements for the modes below 6 kHz (12 of them on that mesh, 1.4 elements per half-wave of the
+    highest, 10-20 % off) are warned of before the run and in the file; the default 160 elements (13 modes)
+    run quietly (a bare beam, exact path)."""
+    for n_elements, warned in ((160, False), (16, True)):
+        out = tmp_path / f"ne{n_elements}.h5"
+        warpdamp.run({"beam": {"n_elements": n_elements}, "particles": {"per_cell": 0},
+                      "run": {"duration": 0.01, "record_rate": 10000.0}, "output": {"acquisition_rate": 2000.0}},
+                     str(out), progress=False)
+        err = capsys.readouterr().err
+        assert ("beam.n_elements = 16 gives the highest of the 12 modes 1.4 elements per half-wave" in err) == warned
+        with h5py.File(out) as f:
+            assert ("warning_beam_mesh" in f.attrs) == warned and f["modal/omega"].shape == (12 if warned else 13,)
+
+
 def test_the_api_names_a_config_or_output_of_the_wrong_type():
     with pytest.raises(ConfigError, match="must be a Config, a TOML file's path, a dict or None, got int"):
         warpdamp.run(42, "x.h5", progress=False)

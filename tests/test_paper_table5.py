@@ -107,7 +107,7 @@ def test_cases_at_one_mass_ratio_are_summarized_by_their_spread(tmp_path):
         assert float(cells[3]) == pytest.approx(max(pa, pb) / min(pa, pb), rel=0.03)
     assert mod.main([str(tmp_path / "a.h5"), "--out", str(tmp_path / "one")]) == 0
     assert "Cases at one mass ratio" not in (tmp_path / "one.md").read_text()
-    bare = _result(tmp_path / "bare.h5", [(45.5, 0.025), (241.5, 0.016), (575.0, 0.011)], 0.0, per_cell=0)
+    _result(tmp_path / "bare.h5", [(45.5, 0.025), (241.5, 0.016), (575.0, 0.011)], 0.0, per_cell=0)
     assert mod.main([str(tmp_path / n) for n in ("bare.h5", "a.h5", "b.h5")] + ["--out", str(tmp_path / "s")]) == 0
     text = (tmp_path / "s.md").read_text()
     assert "Frequency shift" not in text and "Cases at one mass ratio" in text  # one table per reading

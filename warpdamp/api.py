@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import sys
 import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .beam.builder import mesh_warning
 from .config import Config, load_config
 from .errors import ConfigError, WarpdampError
 
@@ -340,6 +342,9 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     dt_warning = _time_step_warning(infos, run_c["dt"])
+    mesh_msg = mesh_warning(c["beam"], model.n_modes) if model.n_modes else None
+    if mesh_msg:
+        print(f"warpdamp: warning: {mesh_msg}", file=sys.stderr)
     sensors_y = np.asarray(c["sensors"]["positions"], dtype=np.float64)
     psi_s = modal.shape(sensors_y)  # (n_sensors, n_modes)
     writer = ResultWriter(output, config, dev, model.n_cases, model.n_modes, len(sensors_y))
@@ -347,6 +352,8 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                "n_modes": model.n_modes, "device": dev}
     if dt_warning:
         writer.f.attrs["warning_time_step"] = dt_warning
+    if mesh_msg:
+        writer.f.attrs["warning_beam_mesh"] = mesh_msg
     status = "complete"
     try:
         _write_static(writer, model, modal, c, sensors_y)
@@ -360,7 +367,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         vz, speed, warnings = _settle_check(writer, model, qd_settled, run_c["settle_time"], run_c["gravity"])
         summary.update(settle_max_vertical_speed_m_s=vz, settle_max_speed_m_s=speed)
         if warnings:  # now, before the record: a long run can be stopped and restarted with a longer settle
-            import sys
 
             print("\n" * bool(bar.line) + "\n".join(f"warpdamp: warning: {m}" for m in warnings), file=sys.stderr)
         solver.evaluate(state)
@@ -402,7 +408,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         try:
             summary["energy_closure"] = _energy_check(writer, model)
         except Exception as exc:  # noqa: BLE001
-            import sys
 
             writer.f.attrs["warning_energy_check"] = f"the energy-ledger check failed: {type(exc).__name__}: {exc}"
             print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
@@ -431,7 +436,6 @@ def _time_step_warning(infos, dt: float) -> str | None:
     """A warning (printed now, before any work, and kept in the file) when ``dt`` resolves the shortest Hertz
     impact of any case at 1 m/s by fewer than :data:`STEPS_PER_IMPACT` steps: the contact forces are then
     integrated too coarsely to trust (the paper's acrylic balls: ~20 us, 20 steps at its 1 us)."""
-    import sys
 
     durations = [(i["impact_duration_1m_s"], k) for k, i in enumerate(infos) if i.get("impact_duration_1m_s")]
     if not durations:
@@ -713,7 +717,6 @@ def _energy_check(writer, model, check: bool = True):
     beam's exact path is checked the same way: its ledger integrates the exact response by Gauss-Legendre
     quadrature on the drive's grid (``_record_bare_beam``; measured: 5.7e-5 with modes to 2.6 kHz on a 10 kHz
     grid, 2e-8 on the default 40 kHz)."""
-    import sys
 
     g = writer.f["energy"]
     if "drive_work" not in g or g["drive_work"].shape[-1] == 0:
@@ -851,7 +854,6 @@ def _write_acquisition(writer, c):
     if a is None:
         return
     if len(a.t) == 0:  # kept (empty), so that frf names the cause; said now, while the run's output is read
-        import sys
 
         rt = writer.f["record/time"]
         note = (f"the record ({float(rt[-1]) if len(rt) else 0.0:.3g} s) is too short for an acquisition: no sample "

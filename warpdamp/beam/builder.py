@@ -230,6 +230,29 @@ def _base_model(b: dict) -> ModalModel:
     return m.with_modal_parameters(zeta=_zeta_per_mode(b["zeta"], m.n_modes))
 
 
+# [-] fewest sandwich-beam elements per half-wave of the highest retained mode (a cantilever's mode k has about
+# k - 1/2 half-waves) below which a run is warned of. Against the exact Timoshenko cantilever of Table 1's
+# section (tests/test_beam_sandwich.py) every mode is then within 1 % in frequency (measured, 4-160 elements,
+# up to 13 modes: 0.8 % at 5.8 per half-wave, 0.3 % or less from 9); the default mesh gives 12.8 for 13 modes.
+ELEMENTS_PER_HALF_WAVE = 6.0
+
+
+def mesh_warning(section: dict, n_modes: int) -> str | None:
+    """A message when ``beam.n_elements`` resolves the highest of ``n_modes`` sandwich-beam modes by fewer than
+    :data:`ELEMENTS_PER_HALF_WAVE` elements per half-wave (its frequency and shape may then be off by more than
+    1 %), else None (also for beams that are not the built-in sandwich model)."""
+    b = validate_beam_section(section)
+    if b["model"] != "sandwich" or n_modes < 1:
+        return None
+    per_half_wave = b["n_elements"] / (n_modes - 0.5)
+    if per_half_wave >= ELEMENTS_PER_HALF_WAVE:
+        return None
+    need = int(np.ceil(ELEMENTS_PER_HALF_WAVE * (n_modes - 0.5)))
+    return (f"beam.n_elements = {b['n_elements']} gives the highest of the {n_modes} modes {per_half_wave:.2g} elements "
+            f"per half-wave, fewer than {ELEMENTS_PER_HALF_WAVE:g}: its frequency and shape may be off by more than "
+            f"1 %; use beam.n_elements >= {need}, or fewer modes (beam.n_modes, beam.max_frequency)")
+
+
 def build_modal_model(section: dict) -> ModalModel:
     """Modal model of the beam described by a ``[beam]`` section (validated here).
 

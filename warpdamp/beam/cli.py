@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
-from .builder import build_modal_model
+from .builder import build_modal_model, mesh_warning
 
 
 def register(sub) -> None:
@@ -36,6 +38,9 @@ def run_modes(args) -> int:
 
     cfg = load_config(args.config).data  # the whole config is validated, positions on the beam included
     model = build_modal_model(cfg["beam"])
+    msg = mesh_warning(cfg["beam"], model.n_modes)
+    if msg:
+        print(f"warpdamp: warning: {msg}", file=sys.stderr)
     sensors = [float(y) for y in cfg["sensors"]["positions"]]
     drive = float(cfg["drive"]["position"])
     print(f"beam: {cfg.get('beam', {}).get('model', 'sandwich')}, length {model.length:g} m, "
