@@ -329,6 +329,27 @@ def test_a_beam_mesh_too_coarse_for_its_modes_is_warned_and_kept_in_the_file(tmp
             assert ("warning_beam_mesh" in f.attrs) == warned and f["modal/omega"].shape == (12 if warned else 13,)
 
 
+def test_the_subcycled_contact_lists_skin_and_rebuild_interval_are_config_keys(device, tmp_path):
+    """run.contact_skin and run.list_steps reach the subcycled solver (the speed guard's two knobs: a run that
+    stops at skin / (4 list_steps dt) is told to change them), defaults when 0, and a fractional step count is
+    refused by name."""
+    import json
+
+    base = {"cells": {"layout": "list", "positions": [0.84]}, "particles": {"per_cell": 2},
+            "run": {"duration": 0.0005, "settle_time": 0.0, "record_rate": 20000.0, "device": device,
+                    "coupling": "subcycle"}, "output": {"acquisition_rate": 2000.0}}
+    for extra, text in (({}, "skin 0.000125 m, lists every 5 steps"),
+                        ({"contact_skin": 3e-4, "list_steps": 2}, "skin 0.0003 m, lists every 2 steps")):
+        cfg = {**base, "run": {**base["run"], **extra}}
+        out = tmp_path / f"s{len(extra)}.h5"
+        warpdamp.run(cfg, str(out), progress=False)
+        with h5py.File(out) as f:
+            assert text in json.loads(f.attrs["summary_json"])["coupling"]
+    with pytest.raises(ConfigError, match="run.list_steps.*whole number"):
+        warpdamp.run({**base, "run": {**base["run"], "list_steps": 2.5}}, str(tmp_path / "bad.h5"), progress=False)
+    assert not (tmp_path / "bad.h5").exists()  # refused before any file is made
+
+
 def test_the_api_names_a_config_or_output_of_the_wrong_type():
     with pytest.raises(ConfigError, match="must be a Config, a TOML file's path, a dict or None, got int"):
         warpdamp.run(42, "x.h5", progress=False)

@@ -395,8 +395,9 @@ class SolverSubcycle:
         if n:
             raise RuntimeError(f"subcycled coupling: {n} particle stages faster than skin / (4 list_steps dt) = "
                                f"{self.skin / (4 * self.list_steps * self.model.dt):.3g} m/s, so a contact may "
-                               "have been missed; "
-                               "use a larger skin or the per-stage coupling")
+                               "have been missed; raise run.contact_skin (now "
+                               f"{self.skin:.3g} m) or lower run.list_steps (now {self.list_steps}), or use the "
+                               "per-stage coupling (run.coupling = \"stage\")")
 
     def evaluate(self, state: State):
         """Cell kinematics and loads of the current state (see :meth:`SolverRK4.evaluate`). With thread
