@@ -210,6 +210,13 @@ def test_h1_options(record):
     np.testing.assert_allclose(acc_si.to(units="g/N").H, acc_si.H / G0)
     with pytest.raises(ValueError):
         h1(force[:100], acc[:, :100], FS_ACQ)
+    # a count the record cannot hold is refused with the count it does hold (10 s: 4 blocks at 50 %)
+    n10 = int(10 * FS_ACQ)
+    assert h1(force[:n10], acc[:1, :n10], FS_ACQ).n_averages == 4
+    with pytest.raises(ValueError, match="holds 4 averages of 4 s blocks at 50 % overlap, fewer than the 16"):
+        h1(force[:n10], acc[:1, :n10], FS_ACQ, n_averages=16)
+    with pytest.raises(ValueError, match="at least 1"):
+        h1(force, acc[:1], FS_ACQ, n_averages=0)
 
 
 def test_anti_alias_filter_and_acquisition():

@@ -145,9 +145,14 @@ def h1(force, response, fs: float, block_s: float = 4.0, overlap: float = 0.5, w
         raise ValueError(f"h1: record of {force.shape[0] / fs:.3g} s is shorter than a {block_s} s block")
     noverlap = int(round(overlap * nperseg))
     if n_averages is not None:
+        if n_averages < 1:
+            raise ValueError(f"h1: n_averages must be at least 1, got {n_averages}")
         n_use = nperseg + (int(n_averages) - 1) * (nperseg - noverlap)
-        if n_averages < 1 or n_use > force.shape[0]:
-            raise ValueError(f"h1: the record holds fewer than {n_averages} averages")
+        if n_use > force.shape[0]:
+            held = 1 + (force.shape[0] - nperseg) // (nperseg - noverlap) if nperseg > noverlap else 1
+            raise ValueError(f"h1: the record ({force.shape[0] / fs:.4g} s) holds {held} averages of {block_s:g} s "
+                             f"blocks at {100 * overlap:g} % overlap, fewer than the {n_averages} asked for; ask for "
+                             f"at most {held}, or leave the count out to use all")
         force, x = force[:n_use], x[..., :n_use]
     kw = dict(fs=fs, window=window, nperseg=nperseg, noverlap=noverlap, detrend=False)
     f, gff = welch(force, **kw)
