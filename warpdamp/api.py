@@ -369,7 +369,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         vz, speed, warnings = _settle_check(writer, model, qd_settled, run_c["settle_time"], run_c["gravity"])
         summary.update(settle_max_vertical_speed_m_s=vz, settle_max_speed_m_s=speed)
         if warnings:  # now, before the record: a long run can be stopped and restarted with a longer settle
-
             print("\n" * bool(bar.line) + "\n".join(f"warpdamp: warning: {m}" for m in warnings), file=sys.stderr)
         solver.evaluate(state)
         ff = fill_fractions(model, state)
@@ -413,7 +412,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         try:
             summary["energy_closure"] = _energy_check(writer, model)
         except Exception as exc:  # noqa: BLE001
-
             writer.f.attrs["warning_energy_check"] = f"the energy-ledger check failed: {type(exc).__name__}: {exc}"
             print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
                   "is complete", file=sys.stderr)
@@ -441,7 +439,6 @@ def _time_step_warning(infos, dt: float) -> str | None:
     """A warning (printed now, before any work, and kept in the file) when ``dt`` resolves the shortest Hertz
     impact of any case at 1 m/s by fewer than :data:`STEPS_PER_IMPACT` steps: the contact forces are then
     integrated too coarsely to trust (the paper's acrylic balls: ~20 us, 20 steps at its 1 us)."""
-
     durations = [(i["impact_duration_1m_s"], k) for k, i in enumerate(infos) if i.get("impact_duration_1m_s")]
     if not durations:
         return None
@@ -722,7 +719,6 @@ def _energy_check(writer, model, check: bool = True):
     beam's exact path is checked the same way: its ledger integrates the exact response by Gauss-Legendre
     quadrature on the drive's grid (``_record_bare_beam``; measured: 5.7e-5 with modes to 2.6 kHz on a 10 kHz
     grid, 2e-8 on the default 40 kHz)."""
-
     g = writer.f["energy"]
     if "drive_work" not in g or g["drive_work"].shape[-1] == 0:
         return []
@@ -859,7 +855,6 @@ def _write_acquisition(writer, c):
     if a is None:
         return
     if len(a.t) == 0:  # kept (empty), so that frf names the cause; said now, while the run's output is read
-
         rt = writer.f["record/time"]
         note = (f"the record ({float(rt[-1]) if len(rt) else 0.0:.3g} s) is too short for an acquisition: no sample "
                 "lies between output.discard_time and the anti-aliasing filter's trimmed ends")
