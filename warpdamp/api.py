@@ -331,8 +331,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     check_output(output, overwrite)
     c = config.data
     run_c = c["run"]
-    if run_c.get("list_steps", 0) != int(run_c.get("list_steps", 0)):
-        raise ConfigError("run.list_steps", f"must be a whole number of steps, got {run_c['list_steps']}")
     wp.config.quiet = True
     wp.init()
     dev = device or run_c["device"]
@@ -384,11 +382,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             from .solver import SolverSubcycle
 
             layout = run_c.get("contact_layout", "auto")
-            list_steps = run_c.get("list_steps", 0)
             solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
                                     use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"],
                                     layout=None if layout == "auto" else layout,
-                                    skin=run_c.get("contact_skin", 0.0) or None, list_steps=int(list_steps) or None)
+                                    skin=run_c["contact_skin"] or None, list_steps=int(run_c["list_steps"]) or None)
             summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
                                    f"{solver.contact_precision} contact law, {solver.layout} layout, skin "
                                    f"{solver.skin:.3g} m, lists every {solver.list_steps} steps)")

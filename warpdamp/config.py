@@ -255,6 +255,8 @@ def _cross_checks(c: dict):
     if not (isinstance(band, list) and len(band) == 2 and 0 <= band[0] < band[1] <= c["drive"]["generation_rate"] / 2):
         raise ConfigError("drive.band", f"must be [f_low, f_high] with 0 <= f_low < f_high <= generation_rate/2, got {band!r}")
     run = c["run"]
+    if int(run["list_steps"]) != run["list_steps"]:
+        raise ConfigError("run.list_steps", f"must be a whole number of steps, got {run['list_steps']!r}")
     ratio = 1.0 / (run["record_rate"] * run["dt"])
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ConfigError("run.record_rate", f"1/(record_rate dt) must be a whole number of steps, got {ratio:g}")
