@@ -778,7 +778,7 @@ MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 5) // 3
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
                               phase_clocks: bool = False, law=None, lanes: int | None = None, layout: str = "items",
-                              serial: bool = False):
+                              serial: bool = False, thread_slot: int = 0):
     """The kernel :func:`subcycle_particles` compiled for blocks of at most ``max_threads`` threads with
     at least ``min_blocks`` resident per SM (CUDA ``__launch_bounds__``: fewer registers per thread for
     more resident blocks) and the contact law in ``contact_precision`` ("float64", or "float32": the
@@ -794,7 +794,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     advance the particle in the same phase: one barrier per stage and a one-pass list rebuild for twice the pair
     evaluations. ``serial`` (owner layout, one lane, this package's float64 law; one-thread blocks: the CPU)
     evaluates each pair once, from its lower particle, and keeps the reaction for the higher one, whose sum it
-    joins in the same order; a launch must then have one thread per block."""
+    joins in the same order; a launch must then have one thread per block. ``thread_slot`` > 0 makes another copy of the
+    same kernel in a module of its own (CPU only: each copy holds its own static shared buffers, so that copies
+    run concurrently on CPU threads, one slot per thread; see ``SolverSubcycle``'s ``threads``)."""
     if layout not in ("items", "owner"):
         raise ValueError(f"layout must be items or owner, got {layout!r}")
     if contact_precision not in ("float64", "float32"):
@@ -802,7 +804,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
         raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
     key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
-           0 if lanes is None else int(lanes), layout, bool(serial))
+           0 if lanes is None else int(lanes), layout, bool(serial), int(thread_slot))
     owner = layout == "owner"
     clocks = bool(phase_clocks)
     fixed_lanes = key[5]
@@ -907,6 +909,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ``record_sample``'s) before the case's modal update.
             """
             c, local = wp.tid()
+            if wp.static(thread_slot > 0):  # another slot's copy of the kernel: a module (and static buffers) of its own
+                _thread_slot = wp.static(int(thread_slot))
             ln = lanes
             if wp.static(fixed_lanes > 0):
                 ln = wp.static(max(fixed_lanes, 1))

@@ -282,11 +282,21 @@ class SolverSubcycle:
             sides, and advance it: one barrier per stage); the same physics either way, bitwise on the CPU.
             Default: "owner" (on the CPU one lane: no item pass, 22 % faster; on an H200 9 % faster for one
             case and 2.1x for 16, benchmarks/RESULTS.md)
+        threads: on the CPU, the cells' particle work of a launch split over this many threads (contiguous ranges
+            of cells with about the same number of particles, each range run by its own copy of the kernel), and
+            the interval's close, which needs every cell's integrals, run after them; bitwise the one-thread
+            run. Default 1. CUDA runs every cell at once and takes 1 only.
     """
+
+    #: the model's arrays a particle launch reads (a CPU launch's packed arguments are found again by their ids)
+    _MODEL_ARRAYS = ("particle_radius", "particle_mass", "particle_inv_inertia", "cell_case", "cell_particle_start",
+                     "cell_particle_count", "plane_normal", "plane_offset", "case_contact", "case_cell_start",
+                     "cell_psi", "cell_dpsi", "modal_omega", "modal_zeta", "modal_mass", "drive_psi", "drive_samples")
 
     def __init__(self, model: Model, n_sub: int = 10, lanes: int | None = None, use_graph: bool = True,
                  skin: float | None = None, min_blocks: int | None = None, contact_precision: str = "float64",
-                 list_steps: int | None = None, phase_clocks: bool = False, law=None, layout: str | None = None):
+                 list_steps: int | None = None, phase_clocks: bool = False, law=None, layout: str | None = None,
+                 threads: int | None = None):
         from .kernels.subcycle import (
             CLOCK_COLUMNS,
             INTERVAL_COLUMNS,
@@ -374,6 +384,52 @@ class SolverSubcycle:
         self._graphs = {}
         # the states the cell predictor holds, by id (each held, so that no later state can take its id)
         self._ready = {}
+        self._phase_clocks = bool(phase_clocks)
+        self._launches = {}  # the CPU's packed launches, by kernel, cells, flags and arrays
+        self._split_cells(threads, cuda, contact_precision, phase_clocks, law)
+
+    def _split_cells(self, threads, cuda: bool, contact_precision: str, phase_clocks: bool, law):
+        """The cell ranges of ``threads`` (see the class), their kernel copies and their own counters."""
+        from .kernels.subcycle import subcycle_particles_kernel
+
+        threads = 1 if threads is None else threads
+        if int(threads) != threads or threads < 1:
+            raise ValueError(f"threads must be a whole number >= 1, got {threads!r}")
+        threads = int(threads)
+        if threads > 1 and (cuda or self.block_dim != 1):
+            raise ValueError("threads splits the cells over CPU threads; a CUDA launch (or a CPU launch of "
+                             "cooperative thread blocks) runs every cell at once: leave it at 1 there")
+        m = self.model
+        counts = np.asarray(m.host["cell_particle_count"], dtype=np.int64)
+        threads = min(threads, max(m.n_cells, 1))
+        # contiguous ranges of cells with about the same number of particles each
+        edges = np.searchsorted(np.cumsum(counts), np.arange(1, threads) * counts.sum() / threads, side="right")
+        bounds = np.unique(np.concatenate([[0], edges, [m.n_cells]]))
+        self.cell_ranges = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        self.threads = len(self.cell_ranges) if threads > 1 and m.n_particles else 1
+        if self.threads == 1:
+            return
+        d = m.device
+        self._thread_kernels = [self._kernel] + [
+            subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks, law,
+                                      lanes=self.lanes, layout=self.layout, serial=self.serial, thread_slot=k)
+            for k in range(1, self.threads)]
+        n_cases = m.n_cases
+        # each range's own counters: a sampling launch's cell blocks count their arrivals (never a closer: the
+        # counts they are compared with are -1), and its speed flags, added to ``flag`` after the launch
+        self._never = wp.full(n_cases, -1, dtype=wp.int32, device=d)
+        self._thread_counts = [wp.zeros(n_cases + 1, dtype=wp.int32, device=d) for _ in range(self.threads)]
+        self._thread_flags = [wp.zeros(2, dtype=wp.int32, device=d) for _ in range(self.threads)]
+        # the close after them: every case's cells counted as arrived, so that its case block closes it
+        arrived = np.zeros(n_cases + 1, dtype=np.int32)
+        arrived[:n_cases] = m.host["case_cell_count"]
+        self._arrived = wp.array(arrived, dtype=wp.int32, device=d)
+        # each range's rows of the per-cell outputs (views made once, so that its packed launches are found again)
+        self._range_views = [(self.cell_int[a:b], self.cell_sample[a:b], self.clock[a:b] if phase_clocks else self.clock)
+                             for a, b in self.cell_ranges]
+        from concurrent.futures import ThreadPoolExecutor
+
+        self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="warpdamp-cells")
 
     def check(self):
         """Raise if a particle moved too fast for the contact lists, or the contact candidates overflowed the
@@ -455,26 +511,85 @@ class SolverSubcycle:
         """One launch of the particle kernel: ``n_sub`` steps against the cells' predicted motion (held at rest
         with ``at_rest``), or the eval-only launch; with ``close`` the whole interval (its modal update and
         ledger too, and the step counter), with ``sample = (buf, row)`` (eval-only) a recorder sample; these two
-        run without particles as well."""
+        run without particles as well. With ``threads`` > 1 the cell blocks run as one launch per cell range,
+        concurrently, then the case blocks close the interval and write the sample in a launch of their own."""
         m = self.model
         rec = (sample[0].q, sample[0].qd, sample[0].case) if sample is not None else self._no_record
-        if m.n_particles or close or sample is not None:
-            whole = close or sample is not None
-            wp.launch(self._kernel, dim=(m.n_cells + (m.n_cases if whole else 0), self.block_dim),
-                      inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, m.cell_case,
-                              m.cell_particle_start, m.cell_particle_count, m.plane_normal, m.plane_offset,
-                              m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, int(n_sub), self.lanes,
-                              wp.float64(self.skin), self.list_steps, int(eval_only), int(at_rest), int(close),
-                              -1 if sample is None else sample[1], int(m.n_cells), m.case_cell_start,
-                              m.case_cell_count, m.cell_psi, m.cell_dpsi,
-                              m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
-                              wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
-                              self.propagator],
-                      outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step,
-                               self.close_count, state.particle_q, state.particle_qd, state.particle_w,
-                               state.stage_q, state.stage_qd, state.stage_w, self.cell_int if out is None else out,
-                               self.flag, self.clock, self.cell_sample, *rec],
-                      block_dim=self.block_dim, device=m.device)
+        if not (m.n_particles or close or sample is not None):
+            return
+        whole = close or sample is not None
+        flags = (int(n_sub), int(eval_only), int(at_rest), int(close), -1 if sample is None else sample[1])
+        cell_int = self.cell_int if out is None else out
+        if self.threads == 1:
+            self._launch(self._kernel, state, (0, m.n_cells), m.n_cases if whole else 0, flags, cell_int,
+                         self.close_count, m.case_cell_count, self.flag, self.clock, self.cell_sample, rec)
+            return
+        # the cell blocks, one range per thread (their sample evaluations too, but no close), then the case blocks
+        part = (flags[0], flags[1], flags[2], 0, flags[4])
+
+        def cells(k: int):
+            a, b = self.cell_ranges[k]
+            if part[4] >= 0:
+                self._thread_counts[k].zero_()
+            ci, cs, ck = self._range_views[k] if out is None else (cell_int[a:b], *self._range_views[k][1:])
+            self._launch(self._thread_kernels[k], state, (a, b), 0, part, ci, self._thread_counts[k], self._never,
+                         self._thread_flags[k], ck, cs, self._no_record)
+
+        jobs = [self._pool.submit(cells, k) for k in range(1, self.threads)]
+        cells(0)
+        for job in jobs:
+            job.result()
+        for f in self._thread_flags:
+            hit = f.numpy()
+            if hit.any():
+                self.flag.assign(self.flag.numpy() + hit)
+                f.zero_()
+        if whole:
+            wp.copy(self.close_count, self._arrived)
+            self._launch(self._kernel, state, (0, 0), m.n_cases, flags, cell_int, self.close_count,
+                         m.case_cell_count, self.flag, self.clock, self.cell_sample, rec)
+
+    def _launch(self, kernel, state: State, cells: tuple, n_case_blocks: int, flags: tuple, cell_int, close_count,
+                arrivals, flag, clock, cell_sample, rec):
+        """The particle kernel's launch over the cell blocks ``cells = (first, end)`` (views of the per-cell
+        arrays from ``first``) and ``n_case_blocks`` case blocks after them; ``flags`` = (steps, eval_only, at_rest,
+        close, sample row); ``arrivals``: the per-case counts a block's arrival is compared with."""
+        m = self.model
+        a, b = cells
+        n_sub, eval_only, at_rest, close, row = flags
+
+        cpu = not m.device.is_cuda
+        if cpu:  # a CPU launch replays its packed arguments (packing ~50 of them costs ~0.1 ms a launch)
+            held = (state.modal_q, state.modal_qd, state.energy, state.step, state.particle_q, state.particle_qd,
+                    state.particle_w, state.stage_q, state.stage_qd, state.stage_w, cell_int, close_count, arrivals,
+                    flag, clock, cell_sample, *rec, *(getattr(m, n) for n in self._MODEL_ARRAYS))
+            key = (id(kernel), a, b, n_case_blocks, n_sub, eval_only, at_rest, close, row >= 0, *map(id, held))
+            cmd = self._launches.get(key)
+            if cmd is not None:
+                if row >= 0:
+                    cmd[0].set_param_by_name("sample_row", row)
+                cmd[0].launch()
+                return
+
+        def view(x):  # the range's rows of a per-cell array (the whole array for every cell, or for none)
+            return x if b == a or (a == 0 and b == m.n_cells) else x[a:b]
+
+        cmd = wp.launch(kernel, dim=(b - a + n_case_blocks, self.block_dim),
+                        inputs=[m.particle_radius, m.particle_mass, m.particle_inv_inertia, view(m.cell_case),
+                                view(m.cell_particle_start), view(m.cell_particle_count), m.plane_normal,
+                                m.plane_offset, m.case_contact, wp.float64(m.friction_rate), self._g, self._dt, n_sub,
+                                self.lanes, wp.float64(self.skin), self.list_steps, eval_only, at_rest, close, row,
+                                int(b - a), m.case_cell_start, arrivals, view(m.cell_psi), view(m.cell_dpsi),
+                                m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
+                                wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
+                                self.propagator],
+                        outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step, close_count,
+                                 state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
+                                 state.stage_w, cell_int, flag, clock, cell_sample, *rec],
+                        block_dim=self.block_dim, device=m.device, record_cmd=cpu)
+        if cpu:
+            self._launches[key] = (cmd, held)  # held: no array of the key can give its id to another
+            cmd.launch()
 
     def advance_particles_at_rest(self, state: State, n_steps: int):
         """``n_steps`` RK4 steps of the particles in cells held at rest (no beam update): the settle.
