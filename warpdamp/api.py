@@ -198,9 +198,11 @@ def build(config: Config, device: str | None = None):
 SETTLE_CHUNK_STEPS = 2000
 
 
-def settle(model, state, solver, duration: float, restitution: float = 0.3, progress=None):
+def settle(model, state, solver, duration: float, restitution: float = 0.3, progress=None, threads: int = 1):
     """Let the particles settle under gravity in cells held at rest, with extra normal damping
     (restitution ``restitution``); the measured record starts afterwards from t = 0, particles at rest.
+
+    ``threads``: CPU threads of the subcycled particle kernel that advances the bed (``run.cpu_threads``).
 
     Returns the particle velocities at the end of the settle, before they are zeroed [m/s], shape
     (n_particles, 3) (absolute = relative to the cell: the cells are at rest); zeros if nothing settled."""
@@ -218,7 +220,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
         from .solver import SolverSubcycle
 
         try:
-            fast = SolverSubcycle(model, n_sub=10, use_graph=False)
+            fast = SolverSubcycle(model, n_sub=10, use_graph=False, threads=threads)
         except ValueError:  # too many particles in a cell for the shared-memory kernel
             fast = None
     kind, rig, contact = (a.numpy().copy() for a in (model.case_kind, model.case_rig, model.case_contact))
@@ -339,6 +341,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     except Exception:
         raise WarpdampError(f"config key 'run.device': Warp has no device {dev!r} here "
                             f"(available: {', '.join(d.alias for d in wp.get_devices())})") from None
+    threads = int(run_c["cpu_threads"])
+    if threads > 1 and wp.get_device(dev).is_cuda:
+        raise ConfigError("run.cpu_threads", f"is for CPU runs; a CUDA launch runs every cell at once: leave it at 1 "
+                          f"on {dev}")
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     dt_warning = _time_step_warning(infos, run_c["dt"])
@@ -361,7 +367,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         solver = SolverRK4(model, use_graph=run_c["cuda_graph"])
         bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress)
         t0 = _time.perf_counter()
-        qd_settled = settle(model, state, solver, run_c["settle_time"], progress=bar)
+        qd_settled = settle(model, state, solver, run_c["settle_time"], progress=bar, threads=threads)
         summary["settle_wall_s"] = _time.perf_counter() - t0
         static_equilibrium(model, state, solver)
         vz, speed, warnings = _settle_check(writer, model, qd_settled, run_c["settle_time"], run_c["gravity"])
@@ -385,10 +391,12 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
                                     use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"],
                                     layout=None if layout == "auto" else layout,
-                                    skin=run_c["contact_skin"] or None, list_steps=int(run_c["list_steps"]) or None)
+                                    skin=run_c["contact_skin"] or None, list_steps=int(run_c["list_steps"]) or None,
+                                    threads=threads)
             summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
                                    f"{solver.contact_precision} contact law, {solver.layout} layout, skin "
                                    f"{solver.skin:.3g} m, lists every {solver.list_steps} steps)")
+            summary["cpu_threads"] = solver.threads
         else:
             summary["coupling"] = "stage"
         t1 = _time.perf_counter()

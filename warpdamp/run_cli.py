@@ -17,6 +17,8 @@ def register(sub):
                    "per case uses more cores, and 'warpdamp merge' joins the results)")
     p.add_argument("--workers", type=int, default=1, help="on the CPU, run the sweep's cases in this many "
                    "processes (one core each) and merge their results [1]")
+    p.add_argument("--threads", type=int, help="on the CPU, threads the subcycled coupling's particle work is "
+                   "split over, overriding run.cpu_threads (the same result, bitwise)")
     p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
@@ -62,6 +64,8 @@ def _run(args) -> int:
         overrides["run"]["cases"] = _case_list(args.cases)
     if args.no_cuda_graph:
         overrides["run"]["cuda_graph"] = False
+    if args.threads is not None:
+        overrides["run"]["cpu_threads"] = args.threads
     config = load_config(args.config, overrides=overrides)
     if args.workers != 1:
         return _run_workers(args, config)
@@ -86,7 +90,8 @@ def _run_workers(args, config) -> int:
         raise ConfigError("--workers", f"is for the CPU (Warp runs a CPU launch on one core); on {device} a "
                           "sweep runs as one batch: leave --workers out")
     check_output(args.output, args.overwrite)
-    cli = [f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
+    cli = ([f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
+           + ([f"--threads={args.threads}"] if args.threads is not None else []))
     with _sigterm_as_interrupt():
         r = config.data["run"]
         out, _ = run_parts(args.config, cli, case_indices(config), args.workers, args.output,
