@@ -909,7 +909,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ``record_sample``'s) before the case's modal update.
             """
             c, local = wp.tid()
-            if wp.static(thread_slot > 0):  # another slot's copy of the kernel: a module (and static buffers) of its own
+            if wp.static(thread_slot > 0):  # another CPU thread's copy: a module (and static buffers) of its own
                 _thread_slot = wp.static(int(thread_slot))
             ln = lanes
             if wp.static(fixed_lanes > 0):

@@ -425,8 +425,8 @@ class SolverSubcycle:
         arrived[:n_cases] = m.host["case_cell_count"]
         self._arrived = wp.array(arrived, dtype=wp.int32, device=d)
         # each range's rows of the per-cell outputs (views made once, so that its packed launches are found again)
-        self._range_views = [(self.cell_int[a:b], self.cell_sample[a:b], self.clock[a:b] if phase_clocks else self.clock)
-                             for a, b in self.cell_ranges]
+        self._range_views = [(self.cell_int[a:b], self.cell_sample[a:b],
+                              self.clock[a:b] if phase_clocks else self.clock) for a, b in self.cell_ranges]
         from concurrent.futures import ThreadPoolExecutor
 
         self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="warpdamp-cells")
