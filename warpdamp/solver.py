@@ -430,6 +430,7 @@ class SolverSubcycle:
         from concurrent.futures import ThreadPoolExecutor
 
         self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="warpdamp-cells")
+        self._copies_loaded = False
 
     def check(self):
         """Raise if a particle moved too fast for the contact lists, or the contact candidates overflowed the
@@ -535,6 +536,10 @@ class SolverSubcycle:
             self._launch(self._thread_kernels[k], state, (a, b), 0, part, ci, self._thread_counts[k], self._never,
                          self._thread_flags[k], ck, cs, self._no_record)
 
+        if not self._copies_loaded:  # compiled (once) and loaded here, one after another, not in the threads
+            for kernel in self._thread_kernels:
+                kernel.module.load(m.device, self.block_dim)
+            self._copies_loaded = True
         jobs = [self._pool.submit(cells, k) for k in range(1, self.threads)]
         cells(0)
         for job in jobs:
