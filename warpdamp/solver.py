@@ -14,6 +14,8 @@ No step allocates or copies to the host; a bare beam (no particles) launches onl
 
 from __future__ import annotations
 
+from concurrent.futures import wait
+
 import numpy as np
 import warp as wp
 
@@ -541,7 +543,10 @@ class SolverSubcycle:
                 kernel.module.load(m.device, self.block_dim)
             self._copies_loaded = True
         jobs = [self._pool.submit(cells, k) for k in range(1, self.threads)]
-        cells(0)
+        try:
+            cells(0)
+        finally:  # a stop (Ctrl-C, SIGTERM) waits for the other threads' cells: no thread writes after it
+            wait(jobs)
         for job in jobs:
             job.result()
         for f in self._thread_flags:
