@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|cputhreads|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -370,6 +370,15 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
     else
       echo "no ncu here"
     fi ;;
+  esac
+  case $what in
+  cputhreads)
+    # the machine's CPU cores for one case of the subcycled coupling on CPU threads (run.cpu_threads), 28 balls
+    # (the thread copies of the kernel compile once, serially: ~4 s each on the 2-core CPU)
+    for t in 1 2 4 8 16; do
+      T=150 bench --device cpu --balls 28 --settle 0.002 --pre-drive 0.002 --sim-time 0.002 --coupling subcycle \
+        --subcycle-steps 10 --threads $t
+    done ;;
   esac
   case $what in
   converge)
