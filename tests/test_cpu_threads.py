@@ -106,24 +106,33 @@ def test_threads_are_refused_where_a_launch_runs_every_cell_at_once():
             SolverSubcycle(model, n_sub=5, lanes=8, threads=2)
     finally:
         wp.config.enable_cpu_blocks = saved
-    with pytest.raises(ConfigError, match="run.cpu_threads.*per-stage reference runs on one thread"):
-        warpdamp.load_config({"run": {"cpu_threads": 2, "coupling": "stage"}})
     with pytest.raises(ConfigError, match="run.cpu_threads.*whole number"):
         warpdamp.load_config({"run": {"cpu_threads": 2.5, "coupling": "subcycle"}})
 
 
-def test_a_run_on_threads_writes_the_one_thread_result(device, tmp_path, capsys):
+@pytest.mark.parametrize("coupling", ["subcycle", "stage"])
+def test_a_run_on_threads_writes_the_one_thread_result(device, tmp_path, capsys, coupling, monkeypatch):
     """``warpdamp run --threads 3`` (a sweep of two beds, snapshots): the record, ledger and snapshots of the
-    one-thread run, bitwise, and the summary names the threads; on CUDA the option is refused before any file."""
+    one-thread run, bitwise, and the summary names the threads; with the per-stage coupling the settle (the
+    subcycled kernel's) runs on the threads and the record on one. On CUDA the option is refused before any file."""
     cfg = tmp_path / "c.toml"
     cfg.write_text('[cells]\nlayout = "list"\npositions = [0.76, 0.78, 0.80, 0.82, 0.84]\n'
                    '[sweep]\n"particles.per_cell" = [9, 2]\n'
-                   f'[run]\nduration = 0.006\nsettle_time = 0.002\ncoupling = "subcycle"\ndevice = "{device}"\n'
-                   '[output]\nsnapshots = [0.0031]\n')
+                   f'[run]\nduration = {0.006 if coupling == "subcycle" else 0.0015}\nsettle_time = 0.002\n'
+                   f'coupling = "{coupling}"\ndevice = "{device}"\n'
+                   f'[output]\nsnapshots = [{0.0031 if coupling == "subcycle" else 0.0007}]\n')
     if device != "cpu":
         assert main(["run", str(cfg), "-o", str(tmp_path / "t.h5"), "--threads", "2", "--quiet"]) == 2
         assert "run.cpu_threads" in capsys.readouterr().err and not (tmp_path / "t.h5").exists()
         return
+    made = []  # the threads of every subcycled solver the runs make (the settle's, the record's)
+    init = SolverSubcycle._split_cells
+
+    def split(self, *a):
+        init(self, *a)
+        made.append(self.threads)
+
+    monkeypatch.setattr(SolverSubcycle, "_split_cells", split)
     got = []
     for n in (1, 3):
         out = tmp_path / f"t{n}.h5"
@@ -135,6 +144,8 @@ def test_a_run_on_threads_writes_the_one_thread_result(device, tmp_path, capsys)
             got.append((data, json.loads(f.attrs["summary_json"])))
     (one, s1), (three, s3) = got
     assert s1["cpu_threads"] == 1 and s3["cpu_threads"] == 3
+    assert s3["record_cpu_threads"] == (3 if coupling == "subcycle" else 1)
+    assert made == ([1, 1, 3, 3] if coupling == "subcycle" else [1, 3])  # settle (and record) of each run
     assert any(k.startswith("snapshots/") for k in one) and "record/modal_q" in one
     assert one.keys() == three.keys()
     for k in one:

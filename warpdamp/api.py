@@ -355,7 +355,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     psi_s = modal.shape(sensors_y)  # (n_sensors, n_modes)
     writer = ResultWriter(output, config, dev, model.n_cases, model.n_modes, len(sensors_y))
     summary = {"cases": infos, "n_particles": model.n_particles, "n_cells": model.n_cells,
-               "n_modes": model.n_modes, "device": dev}
+               "n_modes": model.n_modes, "device": dev, "cpu_threads": threads}
     if dt_warning:
         writer.f.attrs["warning_time_step"] = dt_warning
     if mesh_msg:
@@ -396,9 +396,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
                                    f"{solver.contact_precision} contact law, {solver.layout} layout, skin "
                                    f"{solver.skin:.3g} m, lists every {solver.list_steps} steps)")
-            summary["cpu_threads"] = solver.threads
+            summary["record_cpu_threads"] = solver.threads
         else:
             summary["coupling"] = "stage"
+            summary["record_cpu_threads"] = 1
         t1 = _time.perf_counter()
         if bare:
             _record_bare_beam(writer, model, modal, c, psi_s)

@@ -104,7 +104,8 @@ SCHEMA = {
         # skin / (4 list_steps dt) stops the run (5 m/s for 1 mm balls): raise the skin or rebuild more often
         "contact_skin": (0.0, _NONNEG),
         "list_steps": (0, _NONNEG),
-        # coupling "subcycle" on the CPU: threads the cells' particle work is split over (the same run bitwise)
+        # on the CPU: threads the subcycled particle kernel splits the cells over (the settle, and the record of
+        # coupling "subcycle"; the per-stage record runs on one), the same run bitwise
         "cpu_threads": (1, _POS),
         "cases": ([], None),  # [-] indices of the [sweep]'s cases to run (empty: all), e.g. one per CPU process
     },
@@ -261,9 +262,6 @@ def _cross_checks(c: dict):
         raise ConfigError("run.list_steps", f"must be a whole number of steps, got {run['list_steps']!r}")
     if int(run["cpu_threads"]) != run["cpu_threads"]:
         raise ConfigError("run.cpu_threads", f"must be a whole number of threads, got {run['cpu_threads']!r}")
-    if run["cpu_threads"] > 1 and run["coupling"] != "subcycle":
-        raise ConfigError("run.cpu_threads", "splits the subcycled coupling's particle work (run.coupling = "
-                          "\"subcycle\"); the per-stage reference runs on one thread")
     ratio = 1.0 / (run["record_rate"] * run["dt"])
     if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
         raise ConfigError("run.record_rate", f"1/(record_rate dt) must be a whole number of steps, got {ratio:g}")

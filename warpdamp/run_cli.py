@@ -17,8 +17,9 @@ def register(sub):
                    "per case uses more cores, and 'warpdamp merge' joins the results)")
     p.add_argument("--workers", type=int, default=1, help="on the CPU, run the sweep's cases in this many "
                    "processes (one core each) and merge their results [1]")
-    p.add_argument("--threads", type=int, help="on the CPU, threads the subcycled coupling's particle work is "
-                   "split over, overriding run.cpu_threads (the same result, bitwise)")
+    p.add_argument("--threads", type=int, help="on the CPU, threads the subcycled particle kernel (the settle, "
+                   "and a subcycled record) splits the cells over, overriding run.cpu_threads (the same result, "
+                   "bitwise)")
     p.add_argument("--no-cuda-graph", action="store_true", help="launch kernels eagerly on CUDA (no graph capture)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
