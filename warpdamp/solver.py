@@ -573,7 +573,8 @@ class SolverSubcycle:
             held = (state.modal_q, state.modal_qd, state.energy, state.step, state.particle_q, state.particle_qd,
                     state.particle_w, state.stage_q, state.stage_qd, state.stage_w, cell_int, close_count, arrivals,
                     flag, clock, cell_sample, *rec, *(getattr(m, n) for n in self._MODEL_ARRAYS))
-            key = (id(kernel), a, b, n_case_blocks, n_sub, eval_only, at_rest, close, row >= 0, *map(id, held))
+            key = (id(kernel), a, b, n_case_blocks, n_sub, eval_only, at_rest, close, row >= 0, m.friction_rate,
+                   m.drive_rate, m.moment_feedback, *map(id, held))
             cmd = self._launches.get(key)
             if cmd is not None:
                 if row >= 0:
