@@ -16,7 +16,7 @@ def register(sub):
     p.add_argument("--cases", help="run only these cases of the [sweep], e.g. '0,2' (run.cases; one CPU process "
                    "per case uses more cores, and 'warpdamp merge' joins the results)")
     p.add_argument("--workers", type=int, default=1, help="on the CPU, run the sweep's cases in this many "
-                   "processes (one core each) and merge their results [1]")
+                   "processes (one core each, or --threads cores) and merge their results [1]")
     p.add_argument("--threads", type=int, help="on the CPU, threads the subcycled particle kernel (the settle, "
                    "and a subcycled record) splits the cells over, overriding run.cpu_threads (the same result, "
                    "bitwise)")
