@@ -1,29 +1,45 @@
-"""A progress bar on stderr: simulated time, phase, speed (simulated s per wall s) and ETA."""
+"""A progress bar on stderr: simulated time, phase, speed (simulated s per wall s) and ETA.
+
+The speed and the ETA are the current phase's (from its first update on; the run's mean until the phase has run
+for ``PHASE_RATE_AFTER_S``): a bed's settle and its record run at different rates (the 60 % bed on the CPU: ~900
+and ~400 wall s per simulated s), so a run's mean would mislead the ETA of a long record by the settle's share."""
 
 from __future__ import annotations
 
 import sys
 import time
 
+#: wall seconds of a phase after which its own rate gives the speed and the ETA
+PHASE_RATE_AFTER_S = 2.0
+
 
 class Progress:
-    def __init__(self, total_s: float, enabled: bool = True, stream=None, min_interval_s: float = 0.5):
+    def __init__(self, total_s: float, enabled: bool = True, stream=None, min_interval_s: float = 0.5,
+                 clock=time.perf_counter):
         self.total = float(total_s)
         self.enabled = enabled
         self.stream = stream or sys.stderr
-        self.t0 = time.perf_counter()
+        self.clock = clock
+        self.t0 = clock()
         self._last = -1e9
         self.min_interval = min_interval_s
         self.line = ""
+        self._phase = None
+        self._phase_start = (self.t0, 0.0)  # (wall, simulated s) of the phase's first update
 
     def update(self, sim_s: float, phase: str = ""):
-        now = time.perf_counter()
+        now = self.clock()
+        if phase != self._phase:
+            self._phase, self._phase_start = phase, (now, sim_s)
         if not self.enabled or (now - self._last < self.min_interval and sim_s < self.total):
             return
         self._last = now
         wall = now - self.t0
         frac = min(max(sim_s / self.total, 0.0), 1.0) if self.total > 0 else 1.0
         speed = sim_s / wall if wall > 0 else 0.0
+        phase_wall, phase_sim = now - self._phase_start[0], sim_s - self._phase_start[1]
+        if phase_wall >= PHASE_RATE_AFTER_S and phase_sim > 0:
+            speed = phase_sim / phase_wall
         eta = (self.total - sim_s) / speed if speed > 0 else float("inf")
         bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
         self.line = (f"\r[{bar}] {phase:>6} t = {sim_s:.4f}/{self.total:.4f} s  "

@@ -1,0 +1,45 @@
+"""The progress line's speed and ETA: the current phase's rate, not the run's mean."""
+
+import io
+import re
+
+from warpdamp.progress import PHASE_RATE_AFTER_S, Progress
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+def _read(line: str):
+    rate = float(re.findall(r"([0-9.e+]+) wall-s/sim-s", line)[-1])
+    h, m, s = (int(x) for x in re.findall(r"ETA (\d+):(\d\d):(\d\d)", line)[-1])
+    return rate, 3600 * h + 60 * m + s
+
+
+def test_the_eta_of_a_record_is_its_own_rate_after_a_slower_settle():
+    """A 0.5 s settle at 900 wall s per simulated s, then a 10 s record at 400: once the record has run for a few
+    seconds, the line reads 400 and the record's remaining time at 400 (the run's mean would read ~600 and
+    overstate the ETA by half); before that, the mean."""
+    clock, out = _Clock(), io.StringIO()
+    bar = Progress(10.5, stream=out, min_interval_s=0.0, clock=clock)
+    for k in range(1, 11):  # the settle, in tenths
+        clock.t = 900.0 * 0.05 * k
+        bar.update(0.05 * k, phase="settle")
+    assert _read(bar.line)[0] == 900
+    clock.t += 0.5 * PHASE_RATE_AFTER_S  # the record's first update: too soon for its own rate
+    bar.update(0.5 + 0.5 * PHASE_RATE_AFTER_S / 400.0, phase="record")
+    start = (clock.t, 0.5 + 0.5 * PHASE_RATE_AFTER_S / 400.0)
+    assert _read(bar.line)[0] > 800  # the mean so far
+    for k in range(1, 6):
+        clock.t = start[0] + 400.0 * 0.5 * k
+        bar.update(start[1] + 0.5 * k, phase="record")
+    rate, eta = _read(bar.line)
+    assert rate == 400
+    remaining = 10.5 - (start[1] + 2.5)
+    assert abs(eta - 400.0 * remaining) <= 1
+    mean = clock.t / (start[1] + 2.5)
+    assert mean > 1.2 * rate  # what the line read before: the mean over the settle and the record
