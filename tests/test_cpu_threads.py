@@ -3,6 +3,7 @@ each cell's particle work is independent within a coupling interval, so a run on
 one-thread run bitwise, whatever the split."""
 
 import json
+import os
 
 import h5py
 import numpy as np
@@ -136,7 +137,10 @@ def test_a_run_on_threads_writes_the_one_thread_result(device, tmp_path, capsys,
     got = []
     for n in (1, 3):
         out = tmp_path / f"t{n}.h5"
+        capsys.readouterr()
         assert main(["run", str(cfg), "-o", str(out), "--threads", str(n), "--quiet"]) == 0
+        # more threads than the cores this process may use: said, and the result is the same
+        assert ("more than the" in capsys.readouterr().err) == (n > len(os.sched_getaffinity(0)))
         with h5py.File(out) as f:
             data = {}
             f.visititems(lambda name, obj: data.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time as _time
 from dataclasses import dataclass, field
@@ -345,6 +346,10 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     if threads > 1 and wp.get_device(dev).is_cuda:
         raise ConfigError("run.cpu_threads", f"is for CPU runs; a CUDA launch runs every cell at once: leave it at 1 "
                           f"on {dev}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if threads > cores:
+        print(f"warpdamp: warning: run.cpu_threads = {threads} is more than the {cores} cores this process may use: "
+              "the threads share them and the run goes no faster (the result is the same)", file=sys.stderr)
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     dt_warning = _time_step_warning(infos, run_c["dt"])
