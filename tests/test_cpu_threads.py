@@ -11,25 +11,19 @@ import pytest
 import warp as wp
 
 import warpdamp
-from warpdamp.api import build, settle, static_equilibrium
 from warpdamp.cli import main
 from warpdamp.errors import ConfigError
-from warpdamp.solver import RecordBuffer, SolverRK4, SolverSubcycle, record_block
+from warpdamp.solver import RecordBuffer, SolverSubcycle, record_block
+
+from beds import settled_bed
 
 # two cases of different beds in five cells each (unequal cells: 2 to 9 balls), so that ranges split cases
 _CELLS = [0.76, 0.78, 0.80, 0.82, 0.84]
 
 
 def _model(device, per_cell=(9, 2)):
-    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": _CELLS},
-                                "sweep": {"particles.per_cell": list(per_cell)},
-                                "run": {"duration": 0.01, "settle_time": 0.002, "coupling": "subcycle"}})
-    model, _, _ = build(cfg, device)
-    st = model.state()
-    ref = SolverRK4(model)
-    settle(model, st, ref, 0.002)
-    static_equilibrium(model, st, ref)
-    return model, st
+    return settled_bed({"cells": {"layout": "list", "positions": _CELLS}, "sweep": {"particles.per_cell": list(per_cell)},
+                        "run": {"duration": 0.01, "settle_time": 0.002, "coupling": "subcycle"}}, device)
 
 
 def test_cells_split_into_ranges_of_about_equal_particles_each_with_its_own_kernel_copy():

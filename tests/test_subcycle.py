@@ -8,6 +8,8 @@ import warpdamp
 from warpdamp.api import build, settle, static_equilibrium
 from warpdamp.solver import SolverRK4, SolverSubcycle, foh_propagator
 
+from beds import settled_bed
+
 
 def test_foh_propagator_is_exact_for_a_mode():
     om, ze, h = 2 * np.pi * 50.0, 0.02, 1e-4
@@ -51,15 +53,8 @@ def test_subcycle_converges_to_the_per_stage_reference(device, layout):
 
 
 def _settled(per_cell=18, device="cpu"):
-    cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
-                                "particles": {"per_cell": per_cell},
-                                "run": {"duration": 0.01, "settle_time": 0.002}})
-    model, _, _ = build(cfg, device)
-    st = model.state()
-    ref = SolverRK4(model)
-    settle(model, st, ref, 0.002)
-    static_equilibrium(model, st, ref)
-    return model, st
+    return settled_bed({"cells": {"layout": "list", "positions": [0.80, 0.84]}, "particles": {"per_cell": per_cell},
+                        "run": {"duration": 0.01, "settle_time": 0.002}}, device)
 
 
 def _assert_same_run(a, b, names, device):
