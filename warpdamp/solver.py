@@ -14,7 +14,7 @@ No step allocates or copies to the host; a bare beam (no particles) launches onl
 
 from __future__ import annotations
 
-from concurrent.futures import wait
+from concurrent.futures import ThreadPoolExecutor, wait
 
 import numpy as np
 import warp as wp
@@ -429,8 +429,6 @@ class SolverSubcycle:
         # each range's rows of the per-cell outputs (views made once, so that its packed launches are found again)
         self._range_views = [(self.cell_int[a:b], self.cell_sample[a:b],
                               self.clock[a:b] if phase_clocks else self.clock) for a, b in self.cell_ranges]
-        from concurrent.futures import ThreadPoolExecutor
-
         self._pool = ThreadPoolExecutor(max_workers=self.threads - 1, thread_name_prefix="warpdamp-cells")
         self._copies_loaded = False
 
