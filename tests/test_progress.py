@@ -43,3 +43,14 @@ def test_the_eta_of_a_record_is_its_own_rate_after_a_slower_settle():
     assert abs(eta - 400.0 * remaining) <= 1
     mean = clock.t / (start[1] + 2.5)
     assert mean > 1.2 * rate  # what the line read before: the mean over the settle and the record
+
+
+def test_a_resumed_records_rate_counts_from_where_it_went_on():
+    """A bar that starts at a checkpoint (``start_s``) reads the rate of what it ran, not of the simulated time
+    before it: 1 s of record in 100 wall s reads 100 wall s per simulated s, not 100 / 9."""
+    clock, out = _Clock(), io.StringIO()
+    bar = Progress(20.0, stream=out, min_interval_s=0.0, clock=clock, start_s=8.0)
+    clock.t = 0.5 * PHASE_RATE_AFTER_S  # too soon for the phase's own rate: the bar's mean
+    bar.update(8.0 + clock.t / 100.0, phase="record")
+    rate, eta = _read(bar.line)
+    assert rate == 100 and abs(eta - 100.0 * (12.0 - clock.t / 100.0)) <= 1

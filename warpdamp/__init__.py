@@ -13,6 +13,7 @@ __all__ = [
     "TabulatedModalModel",
     "load_config",
     "run",
+    "resume",
 ]
 
 
@@ -26,4 +27,8 @@ def __getattr__(name):
         from .api import run
 
         return run
+    if name == "resume":
+        from .api import resume
+
+        return resume
     raise AttributeError(f"module 'warpdamp' has no attribute {name!r}")

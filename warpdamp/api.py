@@ -323,8 +323,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         device: Warp device, overriding ``run.device``
         overwrite: replace an existing ``output``
     """
-    import warp as wp
-
     from .progress import Progress
     from .recorder import ResultWriter, check_output, stops_deferred
     from .solver import SolverRK4
@@ -334,22 +332,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     check_output(output, overwrite)
     c = config.data
     run_c = c["run"]
-    wp.config.quiet = True
-    wp.init()
-    dev = device or run_c["device"]
-    try:
-        wp.get_device(dev)
-    except Exception:
-        raise WarpdampError(f"config key 'run.device': Warp has no device {dev!r} here "
-                            f"(available: {', '.join(d.alias for d in wp.get_devices())})") from None
-    threads = int(run_c["cpu_threads"])
-    if threads > 1 and wp.get_device(dev).is_cuda:
-        raise ConfigError("run.cpu_threads", f"is for CPU runs; a CUDA launch runs every cell at once: leave it at 1 "
-                          f"on {dev}")
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if threads > cores:
-        print(f"warpdamp: warning: run.cpu_threads = {threads} is more than the {cores} cores this process may use: "
-              "the threads share them and the run goes no faster (the result is the same)", file=sys.stderr)
+    dev, threads = _device_and_threads(device or run_c["device"], int(run_c["cpu_threads"]))
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     dt_warning = _time_step_warning(infos, run_c["dt"])
@@ -389,43 +372,8 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         # case with balls or a rig: per_cell is the only source of particles, the rig the only other case kind)
         bare = run_c["bare_beam_exact"] and all(int(cc["particles"]["per_cell"]) == 0 and not cc["rig"]["enabled"]
                                                 for cc in case_configs(config, selected=False))
-        if run_c["coupling"] == "subcycle" and not bare:
-            from .solver import SolverSubcycle
-
-            layout = run_c.get("contact_layout", "auto")
-            solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
-                                    use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"],
-                                    layout=None if layout == "auto" else layout,
-                                    skin=run_c["contact_skin"] or None, list_steps=int(run_c["list_steps"]) or None,
-                                    threads=threads)
-            summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
-                                   f"{solver.contact_precision} contact law, {solver.layout} layout, skin "
-                                   f"{solver.skin:.3g} m, lists every {solver.list_steps} steps)")
-            summary["record_cpu_threads"] = solver.threads
-        else:
-            summary["coupling"] = "stage"
-            summary["record_cpu_threads"] = 1
-        t1 = _time.perf_counter()
-        if bare:
-            _record_bare_beam(writer, model, modal, c, psi_s)
-        else:
-            _record(writer, model, solver, state, c, psi_s, bar, settle_offset=run_c["settle_time"])
-        wall = _time.perf_counter() - t1
-        n_steps = int(round(run_c["duration"] / model.dt))
-        summary.update(record_wall_s=wall, steps=n_steps, bare_beam_exact=bool(bare),
-                       wall_s_per_simulated_s=wall / run_c["duration"],
-                       particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
-        bar.close()
-        solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
-        summary["max_sinking_m"] = _max_sinking(writer, model, state)
-        _write_acquisition(writer, c)
-        # last, once the results are written: it only reads them, and its own failure fails no finished record
-        try:
-            summary["energy_closure"] = _energy_check(writer, model)
-        except Exception as exc:  # noqa: BLE001
-            writer.f.attrs["warning_energy_check"] = f"the energy-ledger check failed: {type(exc).__name__}: {exc}"
-            print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
-                  "is complete", file=sys.stderr)
+        solver = _record_solver(model, run_c, solver, threads, bare, summary)
+        _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summary, bare)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
     except KeyboardInterrupt as exc:
         status = f"interrupted: {exc or 'keyboard interrupt'} (the record so far is kept)"
@@ -439,6 +387,219 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
                 _salvage_acquisition(writer, c)
             writer.close(status, summary)
     return RunResult(output, summary)
+
+
+def _record_solver(model, run_c, solver, threads: int, bare: bool, summary: dict):
+    """The record's solver: the subcycled coupling where the config asks for it (and the record is not the bare
+    beam's exact path), else the per-stage ``solver``; its description goes into ``summary``."""
+    if run_c["coupling"] == "subcycle" and not bare:
+        from .solver import SolverSubcycle
+
+        layout = run_c.get("contact_layout", "auto")
+        solver = SolverSubcycle(model, int(run_c["subcycle_steps"]), lanes=int(run_c["lanes"]) or None,
+                                use_graph=run_c["cuda_graph"], contact_precision=run_c["contact_precision"],
+                                layout=None if layout == "auto" else layout,
+                                skin=run_c["contact_skin"] or None, list_steps=int(run_c["list_steps"]) or None,
+                                threads=threads)
+        summary["coupling"] = (f"subcycle ({int(run_c['subcycle_steps'])} steps, {solver.lanes} lanes, "
+                               f"{solver.contact_precision} contact law, {solver.layout} layout, skin "
+                               f"{solver.skin:.3g} m, lists every {solver.list_steps} steps)")
+        summary["record_cpu_threads"] = solver.threads
+    else:
+        summary["coupling"] = "stage"
+        summary["record_cpu_threads"] = 1
+    return solver
+
+
+def _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summary: dict, bare: bool,
+                      resume: dict | None = None):
+    """The record (from its start, or from a checkpoint with ``resume``, see :func:`_record`) and what follows
+    it: the final state's sinking, the acquisition and the energy ledger's check, into ``summary``."""
+    run_c = c["run"]
+    t1 = _time.perf_counter()
+    if bare:
+        _record_bare_beam(writer, model, modal, c, psi_s)
+    else:
+        _record(writer, model, solver, state, c, psi_s, bar, settle_offset=run_c["settle_time"], resume=resume)
+    wall = _time.perf_counter() - t1 + (resume["record_wall_s"] if resume else 0.0)
+    n_steps = int(round(run_c["duration"] / model.dt))
+    summary.update(record_wall_s=wall, steps=n_steps, bare_beam_exact=bool(bare),
+                   wall_s_per_simulated_s=wall / run_c["duration"],
+                   particle_steps_per_s=model.n_particles * n_steps / wall if wall > 0 else 0.0)
+    bar.close()
+    solver.evaluate(state)  # the cell kinematics of the final state (a recorder sample reads loads only)
+    summary["max_sinking_m"] = _max_sinking(writer, model, state)
+    _write_acquisition(writer, c)
+    # last, once the results are written: it only reads them, and its own failure fails no finished record
+    try:
+        summary["energy_closure"] = _energy_check(writer, model)
+    except Exception as exc:  # noqa: BLE001
+        writer.f.attrs["warning_energy_check"] = f"the energy-ledger check failed: {type(exc).__name__}: {exc}"
+        print(f"warpdamp: warning: the energy-ledger check failed ({type(exc).__name__}: {exc}); the record "
+              "is complete", file=sys.stderr)
+
+
+def _device_and_threads(dev: str, threads: int):
+    """Warp initialized, the run's device checked, and its CPU threads (``run.cpu_threads``) checked against it
+    and the cores this process may use. Returns (device, threads)."""
+    import warp as wp
+
+    wp.config.quiet = True
+    wp.init()
+    try:
+        wp.get_device(dev)
+    except Exception:
+        raise WarpdampError(f"config key 'run.device': Warp has no device {dev!r} here "
+                            f"(available: {', '.join(d.alias for d in wp.get_devices())})") from None
+    if threads > 1 and wp.get_device(dev).is_cuda:
+        raise ConfigError("run.cpu_threads", f"is for CPU runs; a CUDA launch runs every cell at once: leave it at 1 "
+                          f"on {dev}")
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if threads > cores:
+        print(f"warpdamp: warning: run.cpu_threads = {threads} is more than the {cores} cores this process may use: "
+              "the threads share them and the run goes no faster (the result is the same)", file=sys.stderr)
+    return dev, threads
+
+
+def _read_checkpoint(path: str):
+    """The checkpoint of a stopped run's result, checked for :func:`resume`: returns (checkpoint: dict with
+    ``rows``, ``step``, ``time``, ``record_wall_s``, ``state`` and ``extra`` (name -> NumPy array), the root
+    attributes as a dict). Raises :class:`WarpdampError` saying why a file cannot be resumed."""
+    from pathlib import Path
+
+    import h5py
+
+    from ._version import __version__
+
+    p = Path(path)
+    if not p.is_file():
+        raise WarpdampError(f"no such result file: {p}")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as exc:
+        raise WarpdampError(f"cannot read {p} as an HDF5 result ({exc})") from None
+    with f:
+        attrs = dict(f.attrs)
+        if "config_toml" not in attrs or "record" not in f:
+            raise WarpdampError(f"{p} is not a warpdamp result (it has no config_toml attribute or /record)")
+        status = str(attrs.get("status", ""))
+        if status == "complete":
+            raise WarpdampError(f"{p}: its record is complete; there is nothing to resume")
+        if "warning_contact_lists" in attrs:
+            raise WarpdampError(f"{p} stopped on a failure of the contact lists, which a resumed run would meet "
+                                f"again: {attrs['warning_contact_lists']}")
+        version = str(attrs.get("warpdamp_version", "?"))
+        if version != __version__:
+            raise WarpdampError(f"{p} was written by warpdamp {version}, this is {__version__}: a record goes on "
+                                "only with the code that began it; run it again")
+        g = f.get("checkpoint")
+        rows = int(g.attrs.get("rows", -1)) if g is not None else -1
+        if g is None:
+            raise WarpdampError(f"{p} has no checkpoint: the run stopped before its record began (in the settle), "
+                                "or its record is a bare beam's exact response; run it again")
+        if rows < 1 or int(g.attrs.get("step", -1)) != int(g["step"][0]):
+            raise WarpdampError(f"{p}: its checkpoint is incomplete (the run was stopped while writing it); run it "
+                                "again")
+        if rows > f["record/time"].shape[0]:
+            raise WarpdampError(f"{p}: its checkpoint is of record row {rows - 1}, past the record's "
+                                f"{f['record/time'].shape[0]} rows; the file is damaged")
+        ckpt = {"rows": rows, "step": int(g.attrs["step"]), "time": float(g.attrs["time"]),
+                "record_wall_s": float(g.attrs["record_wall_s"]), "solver": str(g.attrs["solver"]),
+                "state": {name: g[name][()] for name in CHECKPOINT_STATE},
+                "extra": {str(name): g[str(name)][()] for name in g.attrs["extra"]}}
+    return ckpt, attrs
+
+
+def resume(path, progress: bool = True, device: str | None = None, threads: int | None = None) -> RunResult:
+    """Go on with a stopped run's record (Ctrl-C, SIGTERM, a failure or a kill) from its last checkpoint
+    (``output.checkpoint_interval``), in the same file, to the record's end: the rows after the checkpoint are
+    dropped and made again, then the acquisition and the ledger's check are written as a whole run writes them.
+    On the CPU the file is then the uninterrupted run's, bitwise (``tests/test_resume.py``).
+
+    Args:
+        path: the result file of the stopped run (written by the same warpdamp version)
+        progress: show a progress bar on stderr
+        device: Warp device (default: the device the run was made on)
+        threads: CPU threads of the subcycled kernel (default: the run's ``run.cpu_threads``; the result does not
+            depend on them)
+    """
+    import json
+
+    import warp as wp
+
+    from .config import tomllib
+    from .progress import Progress
+    from .recorder import ResultWriter, stops_deferred
+    from .solver import SolverRK4
+
+    path = str(path)
+    ckpt, attrs = _read_checkpoint(path)
+    toml = attrs["config_toml"]
+    overrides = {"run": {"cpu_threads": int(threads)}} if threads is not None else None
+    config = load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()), overrides=overrides)
+    c = config.data
+    run_c = c["run"]
+    dev, threads = _device_and_threads(device or str(attrs.get("device", run_c["device"])), int(run_c["cpu_threads"]))
+    t_wall0 = _time.perf_counter()
+    model, modal, infos = build(config, dev)
+    state = model.state()
+    for name, data in ckpt["state"].items():
+        arr = getattr(state, name)
+        shape = arr.numpy().shape
+        if shape != data.shape:
+            raise WarpdampError(f"{path}: its checkpoint's {name} has shape {data.shape}, the model built from its "
+                                f"config {shape}; the file does not belong to this config")
+        arr.assign(data)
+    state.sync_stage()
+    sensors_y = np.asarray(c["sensors"]["positions"], dtype=np.float64)
+    psi_s = modal.shape(sensors_y)
+    try:
+        writer = ResultWriter.reopen(path, ckpt["rows"])
+    except OSError as exc:
+        raise WarpdampError(f"cannot open {path} for writing ({exc}); is its run still going?") from None
+    f = writer.f
+    old = json.loads(f.attrs["summary_json"]) if "summary_json" in f.attrs else {}
+    fill = f["particles/fill_fraction"][()].tolist() if "particles/fill_fraction" in f else []
+    summary = {"cases": infos, "n_particles": model.n_particles, "n_cells": model.n_cells, "n_modes": model.n_modes,
+               "device": dev, "cpu_threads": threads, "fill_fraction": fill, **old}
+    summary["resumed"] = list(old.get("resumed", [])) + [
+        {"from_s": ckpt["time"], "status_before": str(attrs.get("status", "")), "device": dev, "cpu_threads": threads}]
+    # what the stop left behind the checkpoint: made again, or written again at the end
+    for name in ("acquisition",):
+        if name in f:
+            del f[name]
+    for key in [a for a in f.attrs if a in ("acquisition_note", "warning_energy_check") or a.startswith("warning_energy")]:
+        del f.attrs[key]
+    for key in list(f.get("snapshots", {})):
+        if float(f[f"snapshots/{key}"].attrs["time"]) > ckpt["time"] * (1 + 1e-12):
+            del f[f"snapshots/{key}"]
+    f.attrs["status"] = "running"
+    status = "complete"
+    try:
+        wp.synchronize_device(model.device)
+        solver = _record_solver(model, run_c, SolverRK4(model, use_graph=run_c["cuda_graph"]), threads, False,
+                                summary)
+        if type(solver).__name__ != ckpt["solver"]:
+            raise WarpdampError(f"{path}: its checkpoint is of a {ckpt['solver']} record, its config makes a "
+                                f"{type(solver).__name__}; the file does not belong to this config")
+        if hasattr(solver, "restore"):
+            solver.restore(state, ckpt["extra"])
+        start = run_c["settle_time"] + ckpt["time"]
+        bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress, start_s=start)
+        _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summary, False, resume=ckpt)
+        summary["resumed"][-1]["wall_s"] = _time.perf_counter() - t_wall0
+    except KeyboardInterrupt as exc:
+        status = f"interrupted: {exc or 'keyboard interrupt'} (the record so far is kept)"
+        raise
+    except Exception as exc:
+        status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
+        raise
+    finally:
+        with stops_deferred():
+            if status != "complete":
+                _salvage_acquisition(writer, c)
+            writer.close(status, summary)
+    return RunResult(path, summary)
 
 
 # [-] fewest RK4 steps across the shortest elastic impact (at 1 m/s) below which a run is warned of (the
@@ -587,7 +748,10 @@ def _write_static(writer, model, modal, c, sensors_y):
     writer.static("drive", "position", c["drive"]["position"], "m")
 
 
-def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
+def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float, resume: dict | None = None):
+    """The record: blocks of recorder samples, each written as the next runs, with the snapshots and the
+    checkpoints (``output.checkpoint_interval``) at block ends. With ``resume`` (:func:`_read_checkpoint`) it
+    goes on from a checkpoint's row, the state restored, instead of sampling the start."""
     from .solver import RecordBuffer, particle_state_numpy, record_block
 
     run_c = c["run"]
@@ -603,9 +767,18 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
     snaps = sorted(float(t) for t in c["output"]["snapshots"])
     snap_rows = {int(round(t / (every * model.dt))): t for t in snaps}
     flag = getattr(solver, "flag", None)  # the subcycled solver's contact-list flags
-    bufs[0].sample(solver, state, 0)
-    _flush(writer, model, bufs[0].numpy(1), 0, every, psi_s)
-    done, k, pending = 1, 0, None
+    t_start = _time.perf_counter()
+    wall0 = resume["record_wall_s"] if resume else 0.0  # record wall before this run's part
+    if resume is None:
+        bufs[0].sample(solver, state, 0)
+        _flush(writer, model, bufs[0].numpy(1), 0, every, psi_s)
+        done = 1
+    else:
+        done = int(resume["rows"])
+    k, pending = done - 1, None
+    interval = float(c["output"]["checkpoint_interval"])
+    _write_checkpoint(writer, model, solver, state, done, wall0)  # the record's start (or where it went on)
+    last_checkpoint = _time.perf_counter()
 
     def finish(block):
         buf, window, first_row, k_end = block
@@ -637,8 +810,47 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float):
             for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"), ("angular_velocities", w, "rad/s")):
                 ds = g.create_dataset(name, data=arr)
                 ds.attrs["units"] = u
+        if k < n_samples and _time.perf_counter() - last_checkpoint >= interval:
+            # the state after the last block, once every row before it is written (on CUDA: one wait)
+            if pending is not None:
+                finish(pending)
+                pending = None
+            _write_checkpoint(writer, model, solver, state, done, wall0 + _time.perf_counter() - t_start)
+            last_checkpoint = _time.perf_counter()
     if pending is not None:
         finish(pending)
+
+
+#: the state a checkpoint keeps (``/checkpoint/<name>``) and its units; the subcycled solver adds its own
+#: (:meth:`~warpdamp.solver.SolverSubcycle.checkpoint_arrays`)
+CHECKPOINT_STATE = {"particle_q": "m", "particle_qd": "m/s", "particle_w": "rad/s", "modal_q": "m",
+                    "modal_qd": "m/s", "step": "-", "energy": "J (drive and cell impulses: N s)"}
+
+
+def _write_checkpoint(writer, model, solver, state, rows: int, record_wall_s: float):
+    """``/checkpoint``: the state after record row ``rows - 1`` (every row up to it written), from which
+    :func:`resume` goes on. Written in place, its ``rows`` attribute last; a checkpoint is whole when its
+    ``step`` dataset and attribute agree."""
+    arrays = {name: getattr(state, name) for name in CHECKPOINT_STATE}
+    units = dict(CHECKPOINT_STATE)
+    extra = solver.checkpoint_arrays(state) if hasattr(solver, "checkpoint_arrays") else {}
+    for name, (arr, u) in extra.items():
+        arrays[name], units[name] = arr, u
+    g = writer.f.require_group("checkpoint")
+    g.attrs["rows"] = -1  # invalid while it is written
+    for name, arr in arrays.items():
+        data = arr.numpy()
+        if name in g and g[name].shape == data.shape:
+            g[name][...] = data
+        else:
+            if name in g:
+                del g[name]
+            g.create_dataset(name, data=data).attrs["units"] = units[name]
+    step = int(arrays["step"].numpy()[0])
+    g.attrs.update(step=step, time=step * model.dt, units_time="s", record_wall_s=record_wall_s,
+                   solver=type(solver).__name__, extra=list(extra))
+    g.attrs["rows"] = int(rows)
+    writer.f.flush()
 
 
 # largest relative closure of a record's energy ledger that still counts as closed (measured: see

@@ -1,4 +1,4 @@
-"""Command line: ``warpdamp run | merge | modes | frf | compare | rig``.
+"""Command line: ``warpdamp run | resume | merge | modes | frf | compare | rig``.
 
 Each subcommand lives beside the code it drives and registers itself through a ``register(subparsers)``
 function; this module only dispatches and turns :class:`~warpdamp.errors.WarpdampError` into one line.

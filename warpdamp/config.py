@@ -113,6 +113,9 @@ SCHEMA = {
         "acquisition_rate": (5000.0, _POS),  # [Hz] acquisition sample rate
         "discard_time": (0.0, _NONNEG),  # [s] start of the record dropped by the acquisition
         "snapshots": ([], None),  # [s] times of particle snapshots
+        # [s] wall time between the record's checkpoints, from which `warpdamp resume` goes on after a stop (0:
+        # after every block of recorder samples); one is also written at the record's start
+        "checkpoint_interval": (30.0, _NONNEG),
     },
 }
 

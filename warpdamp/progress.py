@@ -15,7 +15,7 @@ PHASE_RATE_AFTER_S = 2.0
 
 class Progress:
     def __init__(self, total_s: float, enabled: bool = True, stream=None, min_interval_s: float = 0.5,
-                 clock=time.perf_counter):
+                 clock=time.perf_counter, start_s: float = 0.0):
         self.total = float(total_s)
         self.enabled = enabled
         self.stream = stream or sys.stderr
@@ -25,7 +25,8 @@ class Progress:
         self.min_interval = min_interval_s
         self.line = ""
         self._phase = None
-        self._phase_start = (self.t0, 0.0)  # (wall, simulated s) of the phase's first update
+        self.start = float(start_s)  # simulated s at which this bar's run began (a resumed record: its checkpoint)
+        self._phase_start = (self.t0, self.start)  # (wall, simulated s) of the phase's first update
 
     def update(self, sim_s: float, phase: str = ""):
         now = self.clock()
@@ -36,7 +37,7 @@ class Progress:
         self._last = now
         wall = now - self.t0
         frac = min(max(sim_s / self.total, 0.0), 1.0) if self.total > 0 else 1.0
-        speed = sim_s / wall if wall > 0 else 0.0
+        speed = (sim_s - self.start) / wall if wall > 0 else 0.0
         phase_wall, phase_sim = now - self._phase_start[0], sim_s - self._phase_start[1]
         if phase_wall >= PHASE_RATE_AFTER_S and phase_sim > 0:
             speed = phase_sim / phase_wall

@@ -16,6 +16,8 @@ Layout (every dataset has a ``units`` attribute; arrays are case-first, time-las
 - ``/acquisition/time`` [s] (n_acq,), ``/acquisition/force`` [N] (n_cases, n_acq),
   ``/acquisition/acceleration`` [m/s^2] (n_cases, n_sensors, n_acq), attr ``sample_rate`` [Hz]
 - ``/sensors/positions`` [m], ``/sensors/names``; ``/modal/*``; ``/particles/*``; ``/snapshots/<k>/*``
+- ``/checkpoint/*`` while the record is not complete: the state after record row ``rows - 1`` (attrs ``rows``,
+  ``step``, ``time``, ``record_wall_s``, ``solver``), from which :func:`warpdamp.api.resume` goes on
 """
 
 from __future__ import annotations
@@ -63,6 +65,27 @@ class ResultWriter:
         self.f.create_group("cells")
         self._n_cases = n_cases
 
+    @classmethod
+    def reopen(cls, path, rows: int) -> "ResultWriter":
+        """A result file opened to go on with its record (``warpdamp resume``): every record, ``/energy`` and
+        ``/cells`` time series cut back to its first ``rows`` samples, the next append writing after them."""
+        import h5py
+
+        self = cls.__new__(cls)
+        self.path = str(path)
+        self.f = h5py.File(self.path, "r+")
+        self._ds = {}
+        for group in ("record", "energy", "cells"):
+            for name, ds in self.f.get(group, {}).items():
+                if isinstance(ds, h5py.Dataset) and ds.maxshape and ds.maxshape[-1] is None:
+                    self._ds[name if group == "record" else f"{group}/{name}"] = ds
+        for ds in self._ds.values():
+            ds.resize(int(rows), axis=ds.ndim - 1)
+        self.n = int(rows)
+        self._n_cases = int(self.f["record/drive_impulse"].shape[0])
+        self.f.flush()
+        return self
+
     @staticmethod
     def _extendable(group, name, lead, units):
         # uncompressed: gzip (level 1) saved 5 % of a record's size and made each 1024-sample block's append
@@ -107,6 +130,10 @@ class ResultWriter:
         return self._ds[name][...]
 
     def close(self, status: str = "complete", summary: dict | None = None):
+        """Close the file with its ``status`` and ``summary``; a complete one keeps no ``/checkpoint`` (there is
+        nothing to resume: a stop even after the record's last block, say in the acquisition, leaves it)."""
+        if status == "complete" and "checkpoint" in self.f:
+            del self.f["checkpoint"]
         if summary is not None:
             self.f.attrs["summary_json"] = json.dumps(summary)
         self.f.attrs["status"] = status

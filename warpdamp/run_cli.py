@@ -1,4 +1,4 @@
-"""``warpdamp run CONFIG.toml -o result.h5``."""
+"""``warpdamp run CONFIG.toml -o result.h5`` and ``warpdamp resume result.h5``."""
 
 from __future__ import annotations
 
@@ -24,6 +24,13 @@ def register(sub):
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
     p.set_defaults(func=_run)
+    r = sub.add_parser("resume", help="go on with a stopped run's record from its last checkpoint, in the same file")
+    r.add_argument("result", help="the stopped run's result file (HDF5)")
+    r.add_argument("--device", help="Warp device (cpu, cuda:0) [the device the run was made on]")
+    r.add_argument("--threads", type=int, help="on the CPU, threads of the subcycled particle kernel [the run's "
+                   "run.cpu_threads] (the same result, bitwise)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_resume)
 
 
 @contextlib.contextmanager
@@ -72,6 +79,15 @@ def _run(args) -> int:
         return _run_workers(args, config)
     with _sigterm_as_interrupt():
         result = run(config, args.output, progress=not args.quiet, device=args.device, overwrite=args.overwrite)
+    _print_summary(result.path, result.summary, args.quiet)
+    return 0
+
+
+def _resume(args) -> int:
+    from .api import resume
+
+    with _sigterm_as_interrupt():
+        result = resume(args.result, progress=not args.quiet, device=args.device, threads=args.threads)
     _print_summary(result.path, result.summary, args.quiet)
     return 0
 

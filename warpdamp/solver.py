@@ -600,6 +600,22 @@ class SolverSubcycle:
             self._launches[key] = (cmd, held)  # held: no array of the key can give its id to another
             cmd.launch()
 
+    def checkpoint_arrays(self, state: State) -> dict:
+        """What the solver carries from one interval to the next besides ``state``, for a record's checkpoint:
+        name -> (array, units). The cell predictor's modal accelerations, which the interval's close leaves (or
+        :meth:`initialize` makes, here, where the predictor does not hold ``state`` yet, as the next interval
+        would)."""
+        if id(state) not in self._ready:
+            self.initialize(state)
+        return {"modal_qdd": (self.modal_qdd, "m/s^2")}
+
+    def restore(self, state: State, arrays: dict):
+        """Go on from a checkpoint: ``state`` holds its state, ``arrays`` the host copies of
+        :meth:`checkpoint_arrays` (name -> NumPy array); the cell predictor then holds ``state``."""
+        self.modal_qdd.assign(np.asarray(arrays["modal_qdd"], dtype=np.float64))
+        self._particles(state, 0)  # loads the kernel outside any graph capture, as initialize does
+        self._ready[id(state)] = state
+
     def advance_particles_at_rest(self, state: State, n_steps: int):
         """``n_steps`` RK4 steps of the particles in cells held at rest (no beam update): the settle.
         The next :meth:`step` re-initializes the cell predictor from the modal state."""

@@ -1,0 +1,167 @@
+"""``warpdamp resume``: a stopped run goes on from its last checkpoint to the record the uninterrupted run writes,
+and files that cannot go on are refused with the reason."""
+
+import json
+import shutil
+
+import h5py
+import numpy as np
+import pytest
+
+import warpdamp
+import warpdamp.api as api
+from warpdamp.cli import main
+from warpdamp.errors import WarpdampError
+from warpdamp.recorder import ResultWriter
+from stopping import run_and_terminate
+
+# two cells of 4 balls, 30 ms at 20 kHz (601 rows); snapshots at rows 200 and 400, so that a subcycled record
+# (1024-sample blocks) has block ends there; a checkpoint after every block
+CFG = {"cells": {"layout": "list", "positions": [0.84, 0.80]}, "particles": {"per_cell": 4},
+       "run": {"duration": 0.03, "settle_time": 0.002, "record_rate": 20000.0},
+       "output": {"snapshots": [0.01, 0.02], "checkpoint_interval": 0.0}}
+CUT_ROWS = 350  # the stop: the first append after the record holds this many rows
+KEPT_ROWS = 201  # the last checkpoint kept: rows 201-350 are recorded, then dropped and made again
+
+
+def _config(device, coupling):
+    return warpdamp.load_config({**CFG, "run": {**CFG["run"], "device": device, "coupling": coupling}})
+
+
+def _datasets(path) -> dict:
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda name, obj: out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None)
+    return out
+
+
+def _stop_after_rows(mp):
+    """Ctrl-C at the first append past ``CUT_ROWS`` rows; checkpoints of more than ``KEPT_ROWS`` rows are not
+    written, so that the last one lies behind rows the stopped run recorded."""
+    append, write = ResultWriter.append, api._write_checkpoint
+
+    def interrupting_append(self, time, *args, **kwargs):
+        if self.n > CUT_ROWS:
+            raise KeyboardInterrupt
+        return append(self, time, *args, **kwargs)
+
+    def early_checkpoints(writer, model, solver, state, rows, wall):
+        if rows <= KEPT_ROWS:
+            write(writer, model, solver, state, rows, wall)
+
+    mp.setattr(ResultWriter, "append", interrupting_append)
+    mp.setattr(api, "_write_checkpoint", early_checkpoints)
+
+
+@pytest.fixture(scope="module", params=["stage", "subcycle"])
+def runs(request, device, tmp_path_factory):
+    """(coupling, the whole run's file, the stopped run's file) of one config."""
+    coupling = request.param
+    d = tmp_path_factory.mktemp(f"resume_{coupling}")
+    full, cut = d / "full.h5", d / "cut.h5"
+    warpdamp.run(_config(device, coupling), str(full), progress=False)
+    mp = pytest.MonkeyPatch()
+    _stop_after_rows(mp)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(_config(device, coupling), str(cut), progress=False)
+    finally:
+        mp.undo()
+    return coupling, full, cut
+
+
+def test_a_stopped_run_keeps_a_checkpoint_behind_its_record(runs):
+    """The stopped file: interrupted, its record past the checkpoint's row, the checkpoint whole (its step is
+    the row's)."""
+    _, _, cut = runs
+    with h5py.File(cut) as f:
+        assert f.attrs["status"].startswith("interrupted")
+        g = f["checkpoint"]
+        assert g.attrs["rows"] == KEPT_ROWS < f["record/time"].shape[0]
+        every = 50  # 1 us steps, 20 kHz
+        assert g.attrs["step"] == g["step"][0] == (KEPT_ROWS - 1) * every
+        assert g.attrs["time"] == pytest.approx(f["record/time"][KEPT_ROWS - 1], rel=1e-12)
+        # the subcycled record stopped after its block to row 400: its second snapshot lies past the checkpoint
+        assert list(f["snapshots"]) == (["0", "1"] if runs[0] == "subcycle" else ["0"])
+
+
+def test_resume_writes_the_uninterrupted_runs_file(runs, device, tmp_path):
+    """Resumed from row 201 (on the CPU with 2 threads for the subcycled record, whose result does not depend on
+    them), the file's every dataset is the whole run's, bitwise on the CPU: the record, the ledger, the cells'
+    loads, the snapshots and the acquisition; it is complete, has no checkpoint left, and its summary says
+    where it went on from."""
+    coupling, full, cut = runs
+    path = tmp_path / "resumed.h5"
+    shutil.copy(cut, path)
+    threads = 2 if coupling == "subcycle" and device == "cpu" else None
+    result = warpdamp.resume(str(path), progress=False, threads=threads)
+    a, b = _datasets(full), _datasets(path)
+    assert sorted(a) == sorted(b)
+    for name in a:
+        if device == "cpu":
+            assert np.array_equal(a[name], b[name]), name
+        else:  # CUDA's atomic sums are not ordered: the same to round-off where the bed is not yet chaotic
+            assert a[name].shape == b[name].shape, name
+    with h5py.File(path) as f:
+        assert f.attrs["status"] == "complete" and "checkpoint" not in f
+        summary = json.loads(f.attrs["summary_json"])
+    assert summary["resumed"][0]["from_s"] == pytest.approx(0.01, rel=1e-12)
+    assert summary["resumed"][0]["status_before"].startswith("interrupted")
+    assert result.summary["steps"] == 30000 and summary["fill_fraction"]
+
+
+def _other_particles(f):
+    """A checkpoint of three particles, where the config makes eight."""
+    del f["checkpoint/particle_q"]
+    f["checkpoint"].create_dataset("particle_q", data=np.zeros((3, 3)))
+
+
+def test_resume_refuses_files_it_cannot_go_on_with(runs, tmp_path):
+    """Each refusal names its cause, and the file is left as it was."""
+    _, full, cut = runs
+    with pytest.raises(WarpdampError, match="no such result"):
+        warpdamp.resume(str(tmp_path / "missing.h5"), progress=False)
+    with pytest.raises(WarpdampError, match="complete; there is nothing to resume"):
+        warpdamp.resume(str(full), progress=False)
+    cases = {
+        "version": (lambda f: f.attrs.__setitem__("warpdamp_version", "0.0.0"), "written by warpdamp 0.0.0"),
+        "no checkpoint": (lambda f: f.__delitem__("checkpoint"), "has no checkpoint"),
+        "half-written": (lambda f: f["checkpoint"].attrs.__setitem__("rows", -1), "checkpoint is incomplete"),
+        "lists": (lambda f: f.attrs.__setitem__("warning_contact_lists", "dropped contacts"), "contact lists"),
+        "foreign": (_other_particles, "does not belong to this config"),
+    }
+    for name, (spoil, message) in cases.items():
+        path = tmp_path / f"{name}.h5"
+        shutil.copy(cut, path)
+        with h5py.File(path, "r+") as f:
+            spoil(f)
+        before = _datasets(path)
+        with pytest.raises(WarpdampError, match=message):
+            warpdamp.resume(str(path), progress=False)
+        after = _datasets(path)
+        assert sorted(before) == sorted(after) and all(np.array_equal(before[k], after[k]) for k in before), name
+        with h5py.File(path) as f:
+            assert f.attrs["status"].startswith("interrupted"), name
+
+
+@pytest.mark.parametrize("runs", ["subcycle"], indirect=True)
+def test_the_cli_resumes_a_run_stopped_by_sigterm(runs, device, tmp_path, capsys):
+    """``warpdamp run`` stopped by SIGTERM from outside once its progress line shows the first block (to row 200),
+    wherever in the rest of the record the signal falls, then
+    ``warpdamp resume``: the whole run's record, bitwise on the CPU; a file that cannot go on is one line and exit
+    code 2."""
+    coupling, full, _ = runs
+    cfg = tmp_path / "cut.toml"
+    cfg.write_text(_config(device, coupling).to_toml())
+    out = tmp_path / "cut.h5"
+    rc, err = run_and_terminate(["run", cfg, "-o", out], r"record t = ([0-9.]+)/", 0.012)
+    assert rc == 130 and "interrupted" in err
+    assert main(["resume", str(out), "--quiet"]) == 0
+    a, b = _datasets(full), _datasets(out)
+    assert sorted(a) == sorted(b)
+    if device == "cpu":
+        for name in ("record/modal_q", "energy/friction", "cells/force_z", "acquisition/acceleration"):
+            assert np.array_equal(a[name], b[name]), name
+    capsys.readouterr()
+    assert main(["resume", str(out)]) == 2
+    assert "nothing to resume" in capsys.readouterr().err
