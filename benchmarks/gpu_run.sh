@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|cputhreads|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -379,6 +379,27 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
       T=150 bench --device cpu --balls 28 --settle 0.002 --pre-drive 0.002 --sim-time 0.002 --coupling subcycle \
         --subcycle-steps 10 --threads $t
     done ;;
+  esac
+  case $what in
+  resume)
+    # warpdamp resume on the card: its tests (a stopped run resumed, against the whole run's file; -s prints how far
+    # the CUDA files are from bitwise), then the CPU/CUDA agreement of short records (~2 min)
+    timeout 200 python3 -m pytest -q -s -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" \
+      --device cuda:0 "$repo/tests/test_resume.py" 2>&1 | grep -v -e '^Module' -e '^Warp' | tail -12 \
+      | tee "$OUT/pytest_cuda_resume.txt"
+    timeout 150 python3 "$repo/benchmarks/check_devices.py" --json "$OUT/check_devices.json" 2>&1 \
+      | grep -v -e '^Module' -e 'warning' | tail -6 | tee "$OUT/check_devices.txt" ;;
+  esac
+  case $what in
+  f32sub)
+    # the float32 law with 20 and 40 steps per beam update (one case and 16), and 16 cases at 4 and 8 lanes (~2 min)
+    for n in 20 40; do
+      rate=50000; [ $n -gt 20 ] && rate=25000
+      T=90 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps $n --record-rate $rate \
+        --variants 8:float32:1:owner,2:float32:16:owner:5
+    done
+    T=90 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 4:float64:16:owner:2,8:float64:16:owner:1 ;;
   esac
   case $what in
   converge)

@@ -100,8 +100,12 @@ def test_resume_writes_the_uninterrupted_runs_file(runs, device, tmp_path):
     for name in a:
         if device == "cpu":
             assert np.array_equal(a[name], b[name]), name
-        else:  # CUDA's atomic sums are not ordered: the same to round-off where the bed is not yet chaotic
+        else:  # how far from bitwise on CUDA (printed under -s; benchmarks/gpu_run.sh resume)
             assert a[name].shape == b[name].shape, name
+            if a[name].dtype.kind == "f" and a[name].size:
+                scale = max(float(np.max(np.abs(a[name]))), 1e-300)
+                print(f"{coupling} {name}: max |resumed - whole| / max |whole| = "
+                      f"{float(np.max(np.abs(a[name] - b[name]))) / scale:.3g}")
     with h5py.File(path) as f:
         assert f.attrs["status"] == "complete" and "checkpoint" not in f
         summary = json.loads(f.attrs["summary_json"])
