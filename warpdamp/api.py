@@ -514,7 +514,7 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
     """Go on with a stopped run's record (Ctrl-C, SIGTERM, a failure or a kill) from its last checkpoint
     (``output.checkpoint_interval``), in the same file, to the record's end: the rows after the checkpoint are
     dropped and made again, then the acquisition and the ledger's check are written as a whole run writes them.
-    On the CPU the file is then the uninterrupted run's, bitwise (``tests/test_resume.py``).
+    The file is then the uninterrupted run's, bitwise, on the CPU and on CUDA (``tests/test_resume.py``; an H200).
 
     Args:
         path: the result file of the stopped run (written by the same warpdamp version)
