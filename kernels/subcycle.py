@@ -643,6 +643,7 @@ def _close_case(
     drive_rate: wp.float64,
     moment_feedback: wp.float64,
     propagator: wp.array3d[wp.float64],
+    quadrature: wp.array4d[wp.float64],
     step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
     modal_q: wp.array2d[wp.float64],
@@ -712,9 +713,21 @@ def _close_case(
         modal_q[case, m] = qn
         modal_qd[case, m] = qdn
         modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
-        # the mode's drive work and modal damping over the interval [J] (trapezoidal)
-        _shared_f64(n_modes + 5 + 2 * m, hh * drive_psi[case, m] * (f0 * qd + f1 * qdn), 1)
-        _shared_f64(n_modes + 6 + 2 * m, hh * two_zeta_om * mass * (qd * qd + qdn * qdn), 1)
+        # the mode's drive work and modal damping over the interval [J]: 3-point Gauss-Legendre on the mode's exact
+        # trajectory under the same hold (``quadrature[case, m, g]``: the propagator to node g, the node, its weight;
+        # the trapezoid of the interval's ends erred by (omega T)^2 / 12 of a mode's terms: a 1 % closure at 10 steps
+        # and 4 % at 40 for the beam's 6 kHz mode)
+        dw = zero
+        dm = zero
+        for g in range(3):
+            qdg = (quadrature[case, m, g, 2] * q + quadrature[case, m, g, 3] * qd + quadrature[case, m, g, 5] * u0
+                   + quadrature[case, m, g, 7] * u1)
+            fr = quadrature[case, m, g, 8]
+            wg = quadrature[case, m, g, 9]
+            dw = dw + wg * (f0 + (f1 - f0) * fr) * qdg
+            dm = dm + wg * qdg * qdg
+        _shared_f64(n_modes + 5 + 2 * m, interval * drive_psi[case, m] * dw, 1)
+        _shared_f64(n_modes + 6 + 2 * m, interval * two_zeta_om * mass * dm, 1)
     block_sync()
     if local == 0:
         dw = zero
@@ -856,6 +869,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             drive_rate: wp.float64,
             moment_feedback: wp.float64,
             propagator: wp.array3d[wp.float64],
+            quadrature: wp.array4d[wp.float64],
             # State (in place):
             modal_q: wp.array2d[wp.float64],
             modal_qd: wp.array2d[wp.float64],
@@ -1419,8 +1433,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     if close != 0:
                         _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
                                     modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
-                                    moment_feedback, propagator, step_count, cell_int_out, modal_q, modal_qd,
-                                    modal_qdd, energy)
+                                    moment_feedback, propagator, quadrature, step_count, cell_int_out, modal_q,
+                                    modal_qd, modal_qdd, energy)
                 if local == 0 and close != 0:
                     _fence()
                     n_cases = close_count.shape[0] - 1

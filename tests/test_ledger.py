@@ -232,3 +232,23 @@ def test_the_unfed_moments_work_enters_the_ledger_with_its_sign(device, tmp_path
     scale = np.max(np.abs(e["drive_work"]))
     assert np.max(np.abs(e["cell_moment_work"])) > ENERGY_CLOSURE_LIMIT * scale
     assert res.summary["energy_closure"][0] < 0.5 * ENERGY_CLOSURE_LIMIT
+
+
+@pytest.mark.parametrize("steps", [10, 40])
+def test_the_subcycled_beams_drive_work_and_damping_are_integrated_exactly(device, tmp_path, steps):
+    """The beam side of a subcycled run's ledger (drive work = the beam's energy change + modal damping + the
+    work it feeds the cells) closes within 2e-4 of the drive work at 10 and 40 steps per beam update, with the
+    beam's 13 modes to 6 kHz: each interval's drive work and modal damping are integrated on the modes' exact
+    trajectory (3-point Gauss-Legendre; measured 1.0e-6 and 2.0e-5). The trapezoid of the interval's ends, which the
+    close used before, erred by (omega T)^2 / 12 of a mode's terms: 1.9e-3 and 2.8e-2 here."""
+    cfg = _cfg(device, False, "subcycle")
+    cfg["run"].update(subcycle_steps=steps, record_rate=25000.0)
+    out = tmp_path / "ledger.h5"
+    warpdamp.run(warpdamp.load_config(cfg), str(out), progress=False)
+    with h5py.File(out) as f:
+        e = {k: f["energy"][k][0] for k in f["energy"]}
+        assert f["modal/omega"][-1] / (2 * np.pi) > 5000.0  # the beam's modes reach past the drive's band
+    beam = e["beam_kinetic"] + e["beam_strain"]
+    b_bal = e["drive_work"] - (beam - beam[0]) - e["modal_damping"] + e["cell_heave_work"]
+    scale = np.max(np.abs(e["drive_work"]))
+    assert np.max(np.abs(b_bal)) < 2e-4 * scale

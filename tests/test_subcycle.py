@@ -45,7 +45,11 @@ def test_subcycle_converges_to_the_per_stage_reference(device, layout):
     for n in (1, 5, 10):
         q, e = _run("subcycle", n, device=device, layout=layout)
         errors.append(np.max(np.abs(q - q_ref)) / scale)
-        assert e[0] == pytest.approx(e_ref[0], rel=5e-3)  # drive work
+        # drive work: the subcycled beam update holds the drive linear over an interval (first-order hold), whose
+        # work on the beam the close integrates exactly; at 10 steps it is 0.53 % below the per-stage reference's
+        # work of the interpolated drive here, 0.13 % at 5 steps (second order); the trapezoid the close used
+        # before read 0.2 % closer by its own error
+        assert e[0] == pytest.approx(e_ref[0], rel=1e-2)
         assert e[2] + e[3] == pytest.approx(e_ref[2] + e_ref[3], rel=0.1)  # particle dissipation
     assert errors[0] < 1e-4
     assert errors[2] < 2e-3

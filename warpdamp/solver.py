@@ -224,15 +224,18 @@ def set_particle_state(state: State, q=None, qd=None, w=None):
     state.sync_stage()
 
 
-def foh_propagator(omega, zeta, interval: float) -> np.ndarray:
+def foh_propagator(omega, zeta, interval: float, at=None) -> np.ndarray:
     """Exact first-order-hold discretisation of q'' + 2 zeta omega q' + omega^2 q = u(t) over ``interval``
     [s] with u linear between its end values: ``x1 = Phi x0 + Gamma_0 u0 + Gamma_1 u1``, x = (q, q').
-    Returns (..., 8): Phi row-major (4), Gamma_0 (2), Gamma_1 (2)."""
+    Returns (..., 8): Phi row-major (4), Gamma_0 (2), Gamma_1 (2). With ``at`` (fractions of the interval), the
+    same from the interval's start to each of those times, u still linear over the whole interval: (..., len(at),
+    8)."""
     from scipy.linalg import expm
 
     om = np.asarray(omega, dtype=np.float64)
     ze = np.broadcast_to(np.asarray(zeta, dtype=np.float64), om.shape)
-    out = np.zeros(om.shape + (8,))
+    fractions = [1.0] if at is None else [float(x) for x in at]
+    out = np.zeros(om.shape + (len(fractions), 8))
     h = float(interval)
     for idx in np.ndindex(om.shape):
         M = np.zeros((4, 4))
@@ -241,10 +244,24 @@ def foh_propagator(omega, zeta, interval: float) -> np.ndarray:
         M[1, 1] = -2.0 * ze[idx] * om[idx]
         M[1, 2] = 1.0
         M[2, 3] = 1.0 / h
-        E = expm(M * h)
-        phi, ga, gb = E[:2, :2], E[:2, 2], E[:2, 3]
-        out[idx] = np.concatenate([phi.ravel(), ga - gb, gb])
-    return out
+        for j, x in enumerate(fractions):
+            E = expm(M * (h * x))
+            phi, ga, gb = E[:2, :2], E[:2, 2], E[:2, 3]
+            out[idx + (j,)] = np.concatenate([phi.ravel(), ga - gb, gb])
+    return out[..., 0, :] if at is None else out
+
+
+#: 3-point Gauss-Legendre nodes (fractions of an interval) and weights (summing to 1)
+GAUSS3 = ((0.5 - np.sqrt(0.15), 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + np.sqrt(0.15), 5.0 / 18.0))
+
+
+def ledger_quadrature(omega, zeta, interval: float) -> np.ndarray:
+    """What the subcycled close needs for its ledger's drive work and modal damping over an interval: the
+    propagators of :func:`foh_propagator` to the 3 Gauss-Legendre nodes, each followed by its node (a fraction of
+    the interval) and weight: (..., 3, 10)."""
+    prop = foh_propagator(omega, zeta, interval, at=[x for x, _ in GAUSS3])
+    nodes = np.broadcast_to(np.array([[x, w] for x, w in GAUSS3]), prop.shape[:-1] + (2,))
+    return np.concatenate([prop, nodes], axis=-1)
 
 
 class SolverSubcycle:
@@ -381,6 +398,8 @@ class SolverSubcycle:
         h = model.host
         prop = foh_propagator(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt)
         self.propagator = wp.array(prop, dtype=wp.float64, device=d)
+        self.quadrature = wp.array(ledger_quadrature(h["modal_omega"], h["modal_zeta"], self.n_sub * model.dt),
+                                   dtype=wp.float64, device=d)
         self._dt = wp.float64(model.dt)
         self._g = wp.vec3d(*model.gravity)
         self._graphs = {}
@@ -591,7 +610,7 @@ class SolverSubcycle:
                                 int(b - a), m.case_cell_start, arrivals, view(m.cell_psi), view(m.cell_dpsi),
                                 m.modal_omega, m.modal_zeta, m.modal_mass, m.drive_psi, m.drive_samples,
                                 wp.float64(m.drive_rate), wp.float64(1.0 if m.moment_feedback else 0.0),
-                                self.propagator],
+                                self.propagator, self.quadrature],
                         outputs=[state.modal_q, state.modal_qd, self.modal_qdd, state.energy, state.step, close_count,
                                  state.particle_q, state.particle_qd, state.particle_w, state.stage_q, state.stage_qd,
                                  state.stage_w, cell_int, flag, clock, cell_sample, *rec],
