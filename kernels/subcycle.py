@@ -715,8 +715,8 @@ def _close_case(
         modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
         # the mode's drive work and modal damping over the interval [J]: 3-point Gauss-Legendre on the mode's exact
         # trajectory under the same hold (``quadrature[case, m, g]``: the propagator to node g, the node, its weight;
-        # the trapezoid of the interval's ends erred by (omega T)^2 / 12 of a mode's terms: a 1 % closure at 10 steps
-        # and 4 % at 40 for the beam's 6 kHz mode)
+        # the trapezoid of the interval's ends erred by ~(omega T)^2 / 12 of a mode's terms, 1.2 % for a 6 kHz mode at
+        # 10 steps: the ledger of a driven 93 % bed closed to 2.7e-3 with it, 1.5e-4 now; benchmarks/RESULTS.md)
         dw = zero
         dm = zero
         for g in range(3):
