@@ -169,3 +169,33 @@ def test_the_cli_resumes_a_run_stopped_by_sigterm(runs, device, tmp_path, capsys
     capsys.readouterr()
     assert main(["resume", str(out)]) == 2
     assert "nothing to resume" in capsys.readouterr().err
+
+
+def test_a_stop_during_a_checkpoint_waits_for_it(device, tmp_path, capsys):
+    """Ctrl-C while a checkpoint is written (the first of the record) is held until the checkpoint is whole, then
+    stops the run: the file keeps a checkpoint that resume goes on from, and stderr says why the stop waited."""
+    import os
+    import signal
+
+    put = api._put_checkpoint
+
+    def interrupted_put(*args, **kwargs):
+        os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, inside the deferral
+        return put(*args, **kwargs)
+
+    out = tmp_path / "cut.h5"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(api, "_put_checkpoint", interrupted_put)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(_config(device, "subcycle"), str(out), progress=False)
+    finally:
+        mp.undo()
+    assert "writing a checkpoint" in capsys.readouterr().err
+    with h5py.File(out) as f:
+        g = f["checkpoint"]
+        assert f.attrs["status"].startswith("interrupted")
+        assert g.attrs["rows"] == 1 and g.attrs["step"] == g["step"][0] == 0
+    warpdamp.resume(str(out), progress=False)
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete" and f["record/time"].shape == (601,)

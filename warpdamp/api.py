@@ -498,7 +498,7 @@ def _read_checkpoint(path: str):
             raise WarpdampError(f"{p} has no checkpoint: the run stopped before its record began (in the settle), "
                                 "or its record is a bare beam's exact response; run it again")
         if rows < 1 or int(g.attrs.get("step", -1)) != int(g["step"][0]):
-            raise WarpdampError(f"{p}: its checkpoint is incomplete (the run was stopped while writing it); run it "
+            raise WarpdampError(f"{p}: its checkpoint is incomplete (the run was killed while writing it); run it "
                                 "again")
         if rows > f["record/time"].shape[0]:
             raise WarpdampError(f"{p}: its checkpoint is of record row {rows - 1}, past the record's "
@@ -829,8 +829,16 @@ CHECKPOINT_STATE = {"particle_q": "m", "particle_qd": "m/s", "particle_w": "rad/
 
 def _write_checkpoint(writer, model, solver, state, rows: int, record_wall_s: float):
     """``/checkpoint``: the state after record row ``rows - 1`` (every row up to it written), from which
-    :func:`resume` goes on. Written in place, its ``rows`` attribute last; a checkpoint is whole when its
-    ``step`` dataset and attribute agree."""
+    :func:`resume` goes on. Written in place with Ctrl-C and SIGTERM held off (a stop waits the few ms and is
+    raised after), its ``rows`` attribute last; a checkpoint is whole when its ``step`` dataset and attribute
+    agree (a kill while it is written leaves one that is not)."""
+    from .recorder import stops_deferred
+
+    with stops_deferred("writing a checkpoint of the record; stopping once it is written"):
+        _put_checkpoint(writer, model, solver, state, rows, record_wall_s)
+
+
+def _put_checkpoint(writer, model, solver, state, rows: int, record_wall_s: float):
     arrays = {name: getattr(state, name) for name in CHECKPOINT_STATE}
     units = dict(CHECKPOINT_STATE)
     extra = solver.checkpoint_arrays(state) if hasattr(solver, "checkpoint_arrays") else {}

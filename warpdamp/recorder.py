@@ -172,9 +172,10 @@ def _describe_result(path) -> str:
 
 
 @contextlib.contextmanager
-def stops_deferred():
-    """Ctrl-C and SIGTERM held off while the result file is closed: each is answered with a line on stderr
-    and acted on (raised) once the file is closed. Outside the main thread signals are left alone."""
+def stops_deferred(what: str = "closing the result file with what was recorded; stopping once it is closed"):
+    """Ctrl-C and SIGTERM held off while the result file is closed (or a checkpoint written): each is answered
+    with the line ``what`` on stderr and acted on (raised) once the block is done. Outside the main thread signals
+    are left alone."""
     import signal
     import sys
 
@@ -182,8 +183,7 @@ def stops_deferred():
 
     def hold(signum, frame):
         held.append(signum)
-        print("\nwarpdamp: closing the result file with what was recorded; stopping once it is closed",
-              file=sys.stderr)
+        print(f"\nwarpdamp: {what}", file=sys.stderr)
 
     try:
         previous = {sig: signal.signal(sig, hold) for sig in (signal.SIGINT, signal.SIGTERM)}
