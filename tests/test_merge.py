@@ -206,3 +206,41 @@ def test_cases_are_labelled_by_their_sweep_values(parts):
     assert case_labels(two, 2) == ["case 2: particles.per_cell = 4", "case 0: particles.per_cell = 3"]
     assert case_labels(batch, 3)[1] == "case 1: particles.per_cell = 0"
     assert case_labels(batch, 2) == ["case 0", "case 1"]  # not the file's cases: plain indices
+
+
+def test_resume_goes_on_with_a_stopped_workers_runs_parts_and_merges_them(parts, device, tmp_path, capsys):
+    """The parts of a stopped ``--workers`` run, one complete (case 1) and one stopped mid-record (cases 2 and 0,
+    its checkpoint the record's start: the default interval is 30 s of wall): ``warpdamp resume OUTPUT`` resumes
+    the stopped part, merges both into OUTPUT and removes the parts; on the CPU the result's datasets are the one
+    batch's, bitwise."""
+    if device != "cpu":
+        pytest.skip("--workers is for the CPU")
+    from warpdamp.recorder import ResultWriter
+
+    batch, one, _ = parts
+    out = tmp_path / "study.h5"
+    parts_dir = tmp_path / ".study.h5.parts"
+    parts_dir.mkdir()
+    shutil.copy(one, parts_dir / "part_0.h5")
+    append = ResultWriter.append
+
+    def interrupting_append(self, time, *args, **kwargs):
+        if self.n > 100:  # after the block to the snapshot at row 200
+            raise KeyboardInterrupt
+        return append(self, time, *args, **kwargs)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(ResultWriter, "append", interrupting_append)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(_config(device, cases=[2, 0]), str(parts_dir / "part_1.h5"), progress=False)
+    finally:
+        mp.undo()
+    with h5py.File(parts_dir / "part_1.h5") as f:
+        assert f.attrs["status"].startswith("interrupted") and f["checkpoint"].attrs["rows"] == 1
+    assert main(["resume", str(out), "--quiet"]) == 0
+    assert "wrote" in capsys.readouterr().out and not parts_dir.exists()
+    with h5py.File(batch) as f, h5py.File(out) as g:
+        assert g.attrs["status"] == "complete"
+        for name in ("record/modal_q", "energy/friction", "cells/force_z", "acquisition/acceleration"):
+            assert np.array_equal(f[name][()], g[name][()]), name

@@ -25,7 +25,8 @@ def register(sub):
     p.add_argument("--overwrite", action="store_true", help="replace an existing output file (refused otherwise)")
     p.set_defaults(func=_run)
     r = sub.add_parser("resume", help="go on with a stopped run's record from its last checkpoint, in the same file")
-    r.add_argument("result", help="the stopped run's result file (HDF5)")
+    r.add_argument("result", help="the stopped run's result file (HDF5), or the output of a stopped --workers run "
+                   "(its parts, kept in .OUTPUT.parts/, go on and are merged into it)")
     r.add_argument("--device", help="Warp device (cpu, cuda:0) [the device the run was made on]")
     r.add_argument("--threads", type=int, help="on the CPU, threads of the subcycled particle kernel [the run's "
                    "run.cpu_threads] (the same result, bitwise)")
@@ -84,8 +85,22 @@ def _run(args) -> int:
 
 
 def _resume(args) -> int:
-    from .api import resume
+    from pathlib import Path
 
+    import h5py
+
+    from .api import resume
+    from .workers import resume_parts
+
+    out = Path(args.result)
+    if not out.exists() and out.with_name(f".{out.name}.parts").is_dir():  # a stopped --workers run: its parts
+        cli = ([f"--device={args.device}"] if args.device else []) + (
+            [f"--threads={args.threads}"] if args.threads is not None else [])
+        with _sigterm_as_interrupt():
+            resume_parts(out, cli, progress=not args.quiet)
+        with h5py.File(out, "r") as f:
+            _print_summary(str(out), json.loads(f.attrs["summary_json"]), args.quiet)
+        return 0
     with _sigterm_as_interrupt():
         result = resume(args.result, progress=not args.quiet, device=args.device, threads=args.threads)
     _print_summary(result.path, result.summary, args.quiet)
