@@ -907,9 +907,10 @@ def energy_closure(energy: dict, case_kind, moment_feedback: bool) -> np.ndarray
     no beam) balances the work of the cells on the particles against the particles' energy change and
     dissipation.
 
-    Measured (CPU, float64; ``tests/test_ledger.py`` and the paper's 80 cells): 0.85e-3 to 1.9e-3 over 10-200 ms
-    of driven record with 6 balls per cell, 2.5e-3 over 10 ms with 28, from the ledger's own quadrature, flat in
-    the record's length; so ``ENERGY_CLOSURE_LIMIT`` is 1e-2."""
+    Measured (CPU, float64, the paper's 80 cells of 28 balls, driven; ``benchmarks/bench_paper.py``): the
+    per-stage coupling 5.4e-7 over 5 ms; the subcycled one 5.5e-4, 2.3e-3 and 9.0e-3 over 20 ms at 10, 20 and 40
+    steps per beam update (the coupling's own error; until 2026-12-20 its close integrated the drive work by the
+    trapezoid, which read 2.5e-3 at 10 steps). So ``ENERGY_CLOSURE_LIMIT`` is 1e-2."""
     bal, put, _, _ = _ledger_extremes(energy, case_kind, moment_feedback)
     return _closure_ratio(bal, put)
 
