@@ -26,3 +26,18 @@ def run_and_terminate(args, progress: str, at: float, timeout: float = 120.0):
         if p.poll() is None:
             p.kill()
     return p.returncode, err
+
+
+def stop_appends_after(mp, rows: int):
+    """With the pytest ``MonkeyPatch`` ``mp``: Ctrl-C (a ``KeyboardInterrupt``) at the first append of a run's
+    result writer once its record holds more than ``rows`` samples."""
+    from warpdamp.recorder import ResultWriter
+
+    append = ResultWriter.append
+
+    def interrupting_append(self, time, *args, **kwargs):
+        if self.n > rows:
+            raise KeyboardInterrupt
+        return append(self, time, *args, **kwargs)
+
+    mp.setattr(ResultWriter, "append", interrupting_append)

@@ -11,7 +11,7 @@ import warpdamp
 from warpdamp.cli import main
 from warpdamp.post.cli import read_acquisition
 from warpdamp.recorder import ResultWriter
-from stopping import run_and_terminate
+from stopping import run_and_terminate, stop_appends_after
 
 # one cell of 4 balls, 30 ms at 20 kHz; the snapshots split the record into three blocks, so that an
 # interruption can fall between two of them. 30 ms is about the shortest record whose 5 kHz acquisition
@@ -28,15 +28,8 @@ def runs(device, tmp_path_factory):
     cfg = {**CFG, "run": {**CFG["run"], "device": device}}
     full, cut = d / "full.h5", d / "cut.h5"
     warpdamp.run(warpdamp.load_config(cfg), str(full), progress=False)
-    append = ResultWriter.append
-
-    def interrupting_append(self, time, *args, **kwargs):
-        if self.n > 300:
-            raise KeyboardInterrupt
-        return append(self, time, *args, **kwargs)
-
     mp = pytest.MonkeyPatch()
-    mp.setattr(ResultWriter, "append", interrupting_append)
+    stop_appends_after(mp, 300)
     try:
         with pytest.raises(KeyboardInterrupt):
             warpdamp.run(warpdamp.load_config(cfg), str(cut), progress=False)
@@ -123,19 +116,14 @@ def test_a_second_stop_waits_for_the_file_to_close(device, tmp_path, capsys):
     import signal
 
     cfg = {**CFG, "run": {**CFG["run"], "device": device}}
-    append, close = ResultWriter.append, ResultWriter.close
-
-    def interrupting_append(self, time, *args, **kwargs):
-        if self.n > 300:
-            raise KeyboardInterrupt
-        return append(self, time, *args, **kwargs)
+    close = ResultWriter.close
 
     def close_under_a_second_ctrl_c(self, *args, **kwargs):
         os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, before the next line
         return close(self, *args, **kwargs)
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(ResultWriter, "append", interrupting_append)
+    stop_appends_after(mp, 300)
     mp.setattr(ResultWriter, "close", close_under_a_second_ctrl_c)
     before = signal.getsignal(signal.SIGINT)
     out = tmp_path / "cut.h5"

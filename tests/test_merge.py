@@ -14,7 +14,7 @@ from warpdamp.config import stored_config
 from warpdamp.errors import ConfigError
 from warpdamp.post.cli import read_acquisition
 from warpdamp.post.merge import MergeError, merge_results
-from stopping import run_and_terminate
+from stopping import run_and_terminate, stop_appends_after
 
 # two cells, 30 ms at 20 kHz; the middle case has no particles (a bare beam among particle cases is still
 # integrated by RK4 as the batch does, not by the exact linear response), the last a different count
@@ -215,22 +215,13 @@ def test_resume_goes_on_with_a_stopped_workers_runs_parts_and_merges_them(parts,
     batch's, bitwise."""
     if device != "cpu":
         pytest.skip("--workers is for the CPU")
-    from warpdamp.recorder import ResultWriter
-
     batch, one, _ = parts
     out = tmp_path / "study.h5"
     parts_dir = tmp_path / ".study.h5.parts"
     parts_dir.mkdir()
     shutil.copy(one, parts_dir / "part_0.h5")
-    append = ResultWriter.append
-
-    def interrupting_append(self, time, *args, **kwargs):
-        if self.n > 100:  # after the block to the snapshot at row 200
-            raise KeyboardInterrupt
-        return append(self, time, *args, **kwargs)
-
     mp = pytest.MonkeyPatch()
-    mp.setattr(ResultWriter, "append", interrupting_append)
+    stop_appends_after(mp, 100)  # after the block to the snapshot at row 200
     try:
         with pytest.raises(KeyboardInterrupt):
             warpdamp.run(_config(device, cases=[2, 0]), str(parts_dir / "part_1.h5"), progress=False)

@@ -12,8 +12,7 @@ import warpdamp
 import warpdamp.api as api
 from warpdamp.cli import main
 from warpdamp.errors import WarpdampError
-from warpdamp.recorder import ResultWriter
-from stopping import run_and_terminate
+from stopping import run_and_terminate, stop_appends_after
 
 # two cells of 4 balls, 30 ms at 20 kHz (601 rows); snapshots at rows 200 and 400, so that a subcycled record
 # (1024-sample blocks) has block ends there; a checkpoint after every block
@@ -38,18 +37,13 @@ def _datasets(path) -> dict:
 def _stop_after_rows(mp):
     """Ctrl-C at the first append past ``CUT_ROWS`` rows; checkpoints of more than ``KEPT_ROWS`` rows are not
     written, so that the last one lies behind rows the stopped run recorded."""
-    append, write = ResultWriter.append, api._write_checkpoint
-
-    def interrupting_append(self, time, *args, **kwargs):
-        if self.n > CUT_ROWS:
-            raise KeyboardInterrupt
-        return append(self, time, *args, **kwargs)
+    write = api._write_checkpoint
 
     def early_checkpoints(writer, model, solver, state, rows, wall):
         if rows <= KEPT_ROWS:
             write(writer, model, solver, state, rows, wall)
 
-    mp.setattr(ResultWriter, "append", interrupting_append)
+    stop_appends_after(mp, CUT_ROWS)
     mp.setattr(api, "_write_checkpoint", early_checkpoints)
 
 

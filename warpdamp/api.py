@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import time as _time
@@ -324,7 +325,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         overwrite: replace an existing ``output``
     """
     from .progress import Progress
-    from .recorder import ResultWriter, check_output, stops_deferred
+    from .recorder import ResultWriter, check_output
     from .solver import SolverRK4
 
     if not isinstance(config, Config):
@@ -348,8 +349,7 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         writer.f.attrs["warning_time_step"] = dt_warning
     if mesh_msg:
         writer.f.attrs["warning_beam_mesh"] = mesh_msg
-    status = "complete"
-    try:
+    with _closed_with_status(writer, c, summary):
         _write_static(writer, model, modal, c, sensors_y)
         state = model.state()
         solver = SolverRK4(model, use_graph=run_c["cuda_graph"])
@@ -375,6 +375,19 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
         solver = _record_solver(model, run_c, solver, threads, bare, summary)
         _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summary, bare)
         summary["total_wall_s"] = _time.perf_counter() - t_wall0
+    return RunResult(output, summary)
+
+
+@contextlib.contextmanager
+def _closed_with_status(writer, c: dict, summary: dict):
+    """The result file closed however the block ends, with its status ("complete", or "interrupted: ..." and the
+    acquisition of what was recorded) and ``summary``; Ctrl-C and SIGTERM wait for the closing. The block's error
+    is raised after."""
+    from .recorder import stops_deferred
+
+    status = "complete"
+    try:
+        yield
     except KeyboardInterrupt as exc:
         status = f"interrupted: {exc or 'keyboard interrupt'} (the record so far is kept)"
         raise
@@ -386,7 +399,6 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
             if status != "complete":
                 _salvage_acquisition(writer, c)
             writer.close(status, summary)
-    return RunResult(output, summary)
 
 
 def _record_solver(model, run_c, solver, threads: int, bare: bool, summary: dict):
@@ -529,7 +541,7 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
 
     from .config import tomllib
     from .progress import Progress
-    from .recorder import ResultWriter, stops_deferred
+    from .recorder import ResultWriter
     from .solver import SolverRK4
 
     path = str(path)
@@ -574,8 +586,7 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
         if float(f[f"snapshots/{key}"].attrs["time"]) > ckpt["time"] * (1 + 1e-12):
             del f[f"snapshots/{key}"]
     f.attrs["status"] = "running"
-    status = "complete"
-    try:
+    with _closed_with_status(writer, c, summary):
         wp.synchronize_device(model.device)
         solver = _record_solver(model, run_c, SolverRK4(model, use_graph=run_c["cuda_graph"]), threads, False,
                                 summary)
@@ -588,17 +599,6 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
         bar = Progress(run_c["settle_time"] + run_c["duration"], enabled=progress, start_s=start)
         _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summary, False, resume=ckpt)
         summary["resumed"][-1]["wall_s"] = _time.perf_counter() - t_wall0
-    except KeyboardInterrupt as exc:
-        status = f"interrupted: {exc or 'keyboard interrupt'} (the record so far is kept)"
-        raise
-    except Exception as exc:
-        status = f"interrupted: {type(exc).__name__}: {exc} (the record so far is kept)"
-        raise
-    finally:
-        with stops_deferred():
-            if status != "complete":
-                _salvage_acquisition(writer, c)
-            writer.close(status, summary)
     return RunResult(path, summary)
 
 
