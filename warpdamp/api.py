@@ -1029,16 +1029,12 @@ def _flush(writer, model, block, done, every, psi_s):
     writer.append(t, cols, energy, cells)
 
 
-#: 3-point Gauss-Legendre nodes (fractions of an interval) and weights
-_GAUSS3 = ((0.5 - np.sqrt(0.15), 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + np.sqrt(0.15), 5.0 / 18.0))
-
-
 def _record_bare_beam(writer, model, modal, c, psi_s):
     """Particle-free beam: exact linear modal response (no RK4, no kernels), recorded on the drive's own
     sample grid (``drive.generation_rate``), where the exact integrator runs as a recursion; the drive
     impulse is the exact integral of the interpolated force."""
     from .drive import interval_mean
-    from .linear import modal_response
+    from .linear import GAUSS3, modal_response
 
     run_c = c["run"]
     fs = c["drive"]["generation_rate"]
@@ -1055,7 +1051,7 @@ def _record_bare_beam(writer, model, modal, c, psi_s):
     # the grid alone had ~(2 omega h)^2 / 12: a closure of 1.2e-2 with modes to 2.6 kHz on a 10 kHz grid)
     h = 1.0 / fs
     drive_power = damping_power = 0.0
-    for x, weight in _GAUSS3:
+    for x, weight in GAUSS3:
         node = modal_response(modal, c["drive"]["position"], forces, fs, c["sensors"]["positions"],
                               t_out=t[:-1] + x * h)
         drive_power = drive_power + weight * node.force * np.sum(psi_e * node.qd, axis=1)

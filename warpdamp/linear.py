@@ -30,6 +30,11 @@ import numpy as np
 
 from .drive import CATMULL_ROM, LINEAR, interpolate_catmull_rom, stencil
 
+#: 3-point Gauss-Legendre nodes (fractions of an interval) and weights (summing to 1): the energy ledgers' quadrature
+#: of an interval on a mode's exact trajectory (the bare beam's here, the subcycled close's in
+#: :func:`warpdamp.solver.ledger_quadrature`)
+GAUSS3 = ((0.5 - np.sqrt(0.15), 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + np.sqrt(0.15), 5.0 / 18.0))
+
 _BASES = {"catmull_rom": CATMULL_ROM, "linear": LINEAR}
 
 

@@ -251,14 +251,12 @@ def foh_propagator(omega, zeta, interval: float, at=None) -> np.ndarray:
     return out[..., 0, :] if at is None else out
 
 
-#: 3-point Gauss-Legendre nodes (fractions of an interval) and weights (summing to 1)
-GAUSS3 = ((0.5 - np.sqrt(0.15), 5.0 / 18.0), (0.5, 8.0 / 18.0), (0.5 + np.sqrt(0.15), 5.0 / 18.0))
-
-
 def ledger_quadrature(omega, zeta, interval: float) -> np.ndarray:
     """What the subcycled close needs for its ledger's drive work and modal damping over an interval: the
     propagators of :func:`foh_propagator` to the 3 Gauss-Legendre nodes, each followed by its node (a fraction of
     the interval) and weight: (..., 3, 10)."""
+    from .linear import GAUSS3
+
     prop = foh_propagator(omega, zeta, interval, at=[x for x, _ in GAUSS3])
     nodes = np.broadcast_to(np.array([[x, w] for x, w in GAUSS3]), prop.shape[:-1] + (2,))
     return np.concatenate([prop, nodes], axis=-1)
