@@ -114,8 +114,14 @@ def _other_particles(f):
     f["checkpoint"].create_dataset("particle_q", data=np.zeros((3, 3)))
 
 
+def _other_solver(f):
+    """A checkpoint of the other coupling's record."""
+    g = f["checkpoint"]
+    g.attrs["solver"] = "SolverRK4" if g.attrs["solver"] == "SolverSubcycle" else "SolverSubcycle"
+
+
 def test_resume_refuses_files_it_cannot_go_on_with(runs, tmp_path):
-    """Each refusal names its cause, and the file is left as it was."""
+    """Each refusal names its cause, and the file is left as it was (its datasets, and its status)."""
     _, full, cut = runs
     with pytest.raises(WarpdampError, match="no such result"):
         warpdamp.resume(str(tmp_path / "missing.h5"), progress=False)
@@ -127,6 +133,7 @@ def test_resume_refuses_files_it_cannot_go_on_with(runs, tmp_path):
         "half-written": (lambda f: f["checkpoint"].attrs.__setitem__("rows", -1), "checkpoint is incomplete"),
         "lists": (lambda f: f.attrs.__setitem__("warning_contact_lists", "dropped contacts"), "contact lists"),
         "foreign": (_other_particles, "does not belong to this config"),
+        "other coupling": (_other_solver, "its config makes a"),
     }
     for name, (spoil, message) in cases.items():
         path = tmp_path / f"{name}.h5"

@@ -539,18 +539,20 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
 
     import warp as wp
 
-    from .config import tomllib
+    from .config import stored_config
     from .progress import Progress
     from .recorder import ResultWriter
     from .solver import SolverRK4
 
     path = str(path)
     ckpt, attrs = _read_checkpoint(path)
-    toml = attrs["config_toml"]
-    overrides = {"run": {"cpu_threads": int(threads)}} if threads is not None else None
-    config = load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()), overrides=overrides)
+    config = stored_config(attrs, {"run": {"cpu_threads": int(threads)}} if threads is not None else None)
     c = config.data
     run_c = c["run"]
+    kind = "SolverSubcycle" if run_c["coupling"] == "subcycle" else "SolverRK4"
+    if kind != ckpt["solver"]:
+        raise WarpdampError(f"{path}: its checkpoint is of a {ckpt['solver']} record, its config makes a {kind}; "
+                            "the file does not belong to this config")
     dev, threads = _device_and_threads(device or str(attrs.get("device", run_c["device"])), int(run_c["cpu_threads"]))
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
@@ -577,10 +579,9 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
     summary["resumed"] = list(old.get("resumed", [])) + [
         {"from_s": ckpt["time"], "status_before": str(attrs.get("status", "")), "device": dev, "cpu_threads": threads}]
     # what the stop left behind the checkpoint: made again, or written again at the end
-    for name in ("acquisition",):
-        if name in f:
-            del f[name]
-    for key in [a for a in f.attrs if a in ("acquisition_note", "warning_energy_check") or a.startswith("warning_energy")]:
+    if "acquisition" in f:
+        del f["acquisition"]
+    for key in [a for a in f.attrs if a == "acquisition_note" or a.startswith("warning_energy")]:
         del f.attrs[key]
     for key in list(f.get("snapshots", {})):
         if float(f[f"snapshots/{key}"].attrs["time"]) > ckpt["time"] * (1 + 1e-12):
@@ -590,9 +591,6 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
         wp.synchronize_device(model.device)
         solver = _record_solver(model, run_c, SolverRK4(model, use_graph=run_c["cuda_graph"]), threads, False,
                                 summary)
-        if type(solver).__name__ != ckpt["solver"]:
-            raise WarpdampError(f"{path}: its checkpoint is of a {ckpt['solver']} record, its config makes a "
-                                f"{type(solver).__name__}; the file does not belong to this config")
         if hasattr(solver, "restore"):
             solver.restore(state, ckpt["extra"])
         start = run_c["settle_time"] + ckpt["time"]

@@ -329,11 +329,12 @@ def load_config(source=None, overrides: dict | None = None) -> Config:
     return Config(validate(raw), name)
 
 
-def stored_config(attrs) -> Config:
+def stored_config(attrs, overrides: dict | None = None) -> Config:
     """The config a result was run with, from its root attributes (``config_toml``, written by
-    :class:`warpdamp.recorder.ResultWriter`). KeyError when the file has none."""
+    :class:`warpdamp.recorder.ResultWriter`), with ``overrides`` as in :func:`load_config`. KeyError when the
+    file has none."""
     toml = attrs["config_toml"]
-    return load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()))
+    return load_config(tomllib.loads(toml if isinstance(toml, str) else toml.decode()), overrides=overrides)
 
 
 def _toml_value(v) -> str:
