@@ -333,7 +333,8 @@ def run(config=None, output: str = "result.h5", progress: bool = True, device: s
     check_output(output, overwrite)
     c = config.data
     run_c = c["run"]
-    dev, threads = _device_and_threads(device or run_c["device"], int(run_c["cpu_threads"]))
+    dev, threads = device or run_c["device"], int(run_c["cpu_threads"])
+    _check_device_and_threads(dev, threads)
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     dt_warning = _time_step_warning(infos, run_c["dt"])
@@ -451,9 +452,9 @@ def _record_and_close(writer, model, modal, solver, state, c, psi_s, bar, summar
               "is complete", file=sys.stderr)
 
 
-def _device_and_threads(dev: str, threads: int):
+def _check_device_and_threads(dev: str, threads: int):
     """Warp initialized, the run's device checked, and its CPU threads (``run.cpu_threads``) checked against it
-    and the cores this process may use. Returns (device, threads)."""
+    and the cores this process may use."""
     import warp as wp
 
     wp.config.quiet = True
@@ -470,12 +471,11 @@ def _device_and_threads(dev: str, threads: int):
     if threads > cores:
         print(f"warpdamp: warning: run.cpu_threads = {threads} is more than the {cores} cores this process may use: "
               "the threads share them and the run goes no faster (the result is the same)", file=sys.stderr)
-    return dev, threads
 
 
 def _read_checkpoint(path: str):
     """The checkpoint of a stopped run's result, checked for :func:`resume`: returns (checkpoint: dict with
-    ``rows``, ``step``, ``time``, ``record_wall_s``, ``state`` and ``extra`` (name -> NumPy array), the root
+    ``rows``, ``time``, ``record_wall_s``, ``solver``, ``state`` and ``extra`` (name -> NumPy array), the root
     attributes as a dict). Raises :class:`WarpdampError` saying why a file cannot be resumed."""
     from pathlib import Path
 
@@ -509,13 +509,13 @@ def _read_checkpoint(path: str):
         if g is None:
             raise WarpdampError(f"{p} has no checkpoint: the run stopped before its record began (in the settle), "
                                 "or its record is a bare beam's exact response; run it again")
-        if rows < 1 or int(g.attrs.get("step", -1)) != int(g["step"][0]):
+        if rows < 1:
             raise WarpdampError(f"{p}: its checkpoint is incomplete (the run was killed while writing it); run it "
                                 "again")
         if rows > f["record/time"].shape[0]:
             raise WarpdampError(f"{p}: its checkpoint is of record row {rows - 1}, past the record's "
                                 f"{f['record/time'].shape[0]} rows; the file is damaged")
-        ckpt = {"rows": rows, "step": int(g.attrs["step"]), "time": float(g.attrs["time"]),
+        ckpt = {"rows": rows, "time": float(g.attrs["time"]),
                 "record_wall_s": float(g.attrs["record_wall_s"]), "solver": str(g.attrs["solver"]),
                 "state": {name: g[name][()] for name in CHECKPOINT_STATE},
                 "extra": {str(name): g[str(name)][()] for name in g.attrs["extra"]}}
@@ -553,7 +553,8 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
     if kind != ckpt["solver"]:
         raise WarpdampError(f"{path}: its checkpoint is of a {ckpt['solver']} record, its config makes a {kind}; "
                             "the file does not belong to this config")
-    dev, threads = _device_and_threads(device or str(attrs.get("device", run_c["device"])), int(run_c["cpu_threads"]))
+    dev, threads = device or str(attrs.get("device", run_c["device"])), int(run_c["cpu_threads"])
+    _check_device_and_threads(dev, threads)
     t_wall0 = _time.perf_counter()
     model, modal, infos = build(config, dev)
     state = model.state()
@@ -828,8 +829,8 @@ CHECKPOINT_STATE = {"particle_q": "m", "particle_qd": "m/s", "particle_w": "rad/
 def _write_checkpoint(writer, model, solver, state, rows: int, record_wall_s: float):
     """``/checkpoint``: the state after record row ``rows - 1`` (every row up to it written), from which
     :func:`resume` goes on. Written in place with Ctrl-C and SIGTERM held off (a stop waits the few ms and is
-    raised after), its ``rows`` attribute last; a checkpoint is whole when its ``step`` dataset and attribute
-    agree (a kill while it is written leaves one that is not)."""
+    raised after): its ``rows`` attribute is -1 while it is written and the row count last, so that a kill
+    while it is written leaves one that :func:`resume` refuses."""
     from .recorder import stops_deferred
 
     with stops_deferred("writing a checkpoint of the record; stopping once it is written"):
@@ -844,15 +845,17 @@ def _put_checkpoint(writer, model, solver, state, rows: int, record_wall_s: floa
         arrays[name], units[name] = arr, u
     g = writer.f.require_group("checkpoint")
     g.attrs["rows"] = -1  # invalid while it is written
+    step = 0
     for name, arr in arrays.items():
         data = arr.numpy()
+        if name == "step":
+            step = int(data[0])
         if name in g and g[name].shape == data.shape:
             g[name][...] = data
         else:
             if name in g:
                 del g[name]
             g.create_dataset(name, data=data).attrs["units"] = units[name]
-    step = int(arrays["step"].numpy()[0])
     g.attrs.update(step=step, time=step * model.dt, units_time="s", record_wall_s=record_wall_s,
                    solver=type(solver).__name__, extra=list(extra))
     g.attrs["rows"] = int(rows)

@@ -87,19 +87,14 @@ def _run(args) -> int:
 def _resume(args) -> int:
     from pathlib import Path
 
-    import h5py
-
     from .api import resume
     from .workers import resume_parts
 
     out = Path(args.result)
     if not out.exists() and out.with_name(f".{out.name}.parts").is_dir():  # a stopped --workers run: its parts
-        cli = ([f"--device={args.device}"] if args.device else []) + (
-            [f"--threads={args.threads}"] if args.threads is not None else [])
         with _sigterm_as_interrupt():
-            resume_parts(out, cli, progress=not args.quiet)
-        with h5py.File(out, "r") as f:
-            _print_summary(str(out), json.loads(f.attrs["summary_json"]), args.quiet)
+            resume_parts(out, _part_args(args.device, None, args.threads), progress=not args.quiet)
+        _print_file_summary(out, args.quiet)
         return 0
     with _sigterm_as_interrupt():
         result = resume(args.result, progress=not args.quiet, device=args.device, threads=args.threads)
@@ -108,8 +103,6 @@ def _resume(args) -> int:
 
 
 def _run_workers(args, config) -> int:
-    import h5py
-
     from .api import case_indices
     from .recorder import check_output
     from .errors import ConfigError
@@ -122,15 +115,26 @@ def _run_workers(args, config) -> int:
         raise ConfigError("--workers", f"is for the CPU (Warp runs a CPU launch on one core); on {device} a "
                           "sweep runs as one batch: leave --workers out")
     check_output(args.output, args.overwrite)
-    cli = ([f"--device={device}"] + ([f"--duration={args.duration}"] if args.duration else [])
-           + ([f"--threads={args.threads}"] if args.threads is not None else []))
     with _sigterm_as_interrupt():
         r = config.data["run"]
-        out, _ = run_parts(args.config, cli, case_indices(config), args.workers, args.output,
-                           part_s=r["settle_time"] + r["duration"], progress=not args.quiet)
-    with h5py.File(out, "r") as f:
-        _print_summary(out, json.loads(f.attrs["summary_json"]), args.quiet)
+        out, _ = run_parts(args.config, _part_args(device, args.duration, args.threads), case_indices(config),
+                           args.workers, args.output, part_s=r["settle_time"] + r["duration"], progress=not args.quiet)
+    _print_file_summary(out, args.quiet)
     return 0
+
+
+def _part_args(device, duration, threads) -> list[str]:
+    """The options a part's process of a --workers run (or of its resume) takes over from the command line."""
+    return (([f"--device={device}"] if device else []) + ([f"--duration={duration}"] if duration else [])
+            + ([f"--threads={threads}"] if threads is not None else []))
+
+
+def _print_file_summary(path, quiet: bool):
+    """:func:`_print_summary` of a result file's stored summary (a merged sweep)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        _print_summary(path, json.loads(f.attrs["summary_json"]), quiet)
 
 
 def _print_summary(path, s: dict, quiet: bool):
