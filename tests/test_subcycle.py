@@ -23,6 +23,37 @@ def test_foh_propagator_is_exact_for_a_mode():
     assert P[4] + P[6] == pytest.approx((1 - q_free) / om**2, rel=1e-9)
 
 
+@pytest.mark.parametrize("steps, rtol", [(10, 1e-5), (40, 2e-4)])
+def test_ledger_quadrature_integrates_a_modes_drive_work_and_damping(steps, rtol):
+    """The close's quadrature (:func:`ledger_quadrature`: the propagators to the 3 Gauss-Legendre nodes) against an
+    adaptive ODE solution of one 6 kHz mode over an interval of 10 and 40 steps (omega T = 0.38 and 1.5) under a
+    force linear between its ends: the drive work int f q_d dt and the damping int q_d^2 dt within ``rtol`` (the
+    rule's error grows as (omega T)^6); the trapezoid of the ends, which the close used before, misses the work
+    here by 115 % and 80 % (the mode turns within the interval)."""
+    from scipy.integrate import solve_ivp
+
+    from warpdamp.solver import ledger_quadrature
+
+    om, ze, T = 2 * np.pi * 6000.0, 0.01, steps * 1e-6
+    q0, qd0, u0, u1, f0, f1 = 1e-6, 2e-3, 3.0, -5.0, 1.0, -2.0
+    Q = ledger_quadrature(np.array([om]), np.array([ze]), T)[0]
+    qd = [Q[g, 2] * q0 + Q[g, 3] * qd0 + Q[g, 5] * u0 + Q[g, 7] * u1 for g in range(3)]
+    work = T * sum(Q[g, 9] * (f0 + (f1 - f0) * Q[g, 8]) * qd[g] for g in range(3))
+    damp = T * sum(Q[g, 9] * qd[g] ** 2 for g in range(3))
+
+    def rhs(t, x):  # q, q_d, and the two integrals
+        f = f0 + (f1 - f0) * t / T
+        u = u0 + (u1 - u0) * t / T
+        return [x[1], u - 2 * ze * om * x[1] - om**2 * x[0], f * x[1], x[1] ** 2]
+
+    ref = solve_ivp(rhs, [0.0, T], [q0, qd0, 0.0, 0.0], rtol=1e-12, atol=1e-20).y[:, -1]
+    assert work == pytest.approx(ref[2], rel=rtol, abs=0.0)  # measured 4.2e-7 at 10 steps, 8.5e-5 at 40
+    assert damp == pytest.approx(ref[3], rel=rtol, abs=0.0)  # 1.5e-6 at 10 steps
+    P = foh_propagator(np.array([om]), np.array([ze]), T)[0]
+    qd1 = P[2] * q0 + P[3] * qd0 + P[5] * u0 + P[7] * u1
+    assert abs(0.5 * T * (f0 * qd0 + f1 * qd1) / ref[2] - 1) > 0.5
+
+
 def _run(solver_kind, n_sub=1, steps=3000, device="cpu", layout="items"):
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.82, 0.84]},
                                 "particles": {"per_cell": 6},
