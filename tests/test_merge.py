@@ -235,3 +235,18 @@ def test_resume_goes_on_with_a_stopped_workers_runs_parts_and_merges_them(parts,
         assert g.attrs["status"] == "complete"
         for name in ("record/modal_q", "energy/friction", "cells/force_z", "acquisition/acceleration"):
             assert np.array_equal(f[name][()], g[name][()]), name
+
+
+def test_resume_merges_parts_that_are_all_complete(parts, device, tmp_path, capsys):
+    """A ``--workers`` run stopped while its finished parts were merged: ``warpdamp resume OUTPUT`` runs nothing
+    and merges them into the batch's file."""
+    batch, one, two = parts
+    out = tmp_path / "study.h5"
+    parts_dir = tmp_path / ".study.h5.parts"
+    parts_dir.mkdir()
+    shutil.copy(one, parts_dir / "part_0.h5")
+    shutil.copy(two, parts_dir / "part_1.h5")
+    assert main(["resume", str(out), "--quiet"]) == 0
+    assert not parts_dir.exists()
+    with h5py.File(batch) as f, h5py.File(out) as g:
+        assert np.array_equal(f["record/modal_q"][()], g["record/modal_q"][()])

@@ -52,7 +52,7 @@ def run_parts(config_arg: str | None, cli_args: list[str], cases: list[int], wor
     parts = [parts_dir / f"part_{i}.h5" for i in range(len(groups))]
     cmds = [[sys.executable, "-m", "warpdamp.cli", "run", *([config_arg] if config_arg else []), *cli_args,
              "--cases", ",".join(str(k) for k in group), "-o", str(part)] for group, part in zip(groups, parts)]
-    _run_and_merge(cmds, groups, parts, [0.0] * len(parts), parts_dir, output, part_s, progress, stream)
+    _run_and_merge(cmds, groups, [0.0] * len(parts), parts_dir, output, part_s, progress, stream, merge=parts)
     return output, parts
 
 
@@ -86,22 +86,16 @@ def resume_parts(output, cli_args: list[str], progress: bool = True, stream=None
             todo.append(part)
             groups.append(list(run["cases"]))
             done.append(run["settle_time"] + t)
-    if todo:
-        cmds = [[sys.executable, "-m", "warpdamp.cli", "resume", str(part), *cli_args] for part in todo]
-        _run_and_merge(cmds, groups, todo, done, parts_dir, output, part_s, progress, stream, merge=parts)
-    else:  # every part complete (stopped while merging): merge them
-        from .post.merge import merge_results
-
-        merge_results(parts, output)
-        shutil.rmtree(parts_dir, ignore_errors=True)
+    # (none left to run where the stop came while they were merged)
+    cmds = [[sys.executable, "-m", "warpdamp.cli", "resume", str(part), *cli_args] for part in todo]
+    _run_and_merge(cmds, groups, done, parts_dir, output, part_s, progress, stream, merge=parts)
     return output, parts
 
 
-def _run_and_merge(cmds, groups, parts, done, parts_dir, output, part_s: float, progress: bool, stream,
-                   merge=None):
-    """Run the parts' commands ``cmds`` side by side (one progress line for them all, each part ``part_s``
-    simulated seconds, ``done`` of them already behind it), then merge ``merge`` (default: ``parts``) into
-    ``output`` and remove ``parts_dir``; a part that fails or a stop keeps them all."""
+def _run_and_merge(cmds, groups, done, parts_dir, output, part_s: float, progress: bool, stream, merge):
+    """Run the parts' commands ``cmds`` (of the cases ``groups``) side by side (one progress line for them all,
+    each part ``part_s`` simulated seconds, ``done`` of them already behind it), then merge the part files
+    ``merge`` into ``output`` and remove ``parts_dir``; a part that fails or a stop keeps them all."""
     from .post.merge import merge_results
     from .progress import Progress
 
@@ -146,7 +140,7 @@ def _run_and_merge(cmds, groups, parts, done, parts_dir, output, part_s: float, 
     failed = [_failure(g, p.returncode, st) for g, p, st in zip(groups, procs, state) if p.returncode != 0]
     if failed:
         raise WorkersError(f"{'; '.join(failed)}; the parts are kept in {parts_dir}")
-    merge_results(merge or parts, output)
+    merge_results(merge, output)
     shutil.rmtree(parts_dir, ignore_errors=True)
 
 
