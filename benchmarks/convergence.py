@@ -27,13 +27,14 @@ import time
 import numpy as np
 
 
-def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_start=1):
+def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_start=1, record_rate=50000.0):
     import warpdamp
 
     sweep = {"run.seed": list(range(seed_start, seed_start + seeds))} if seeds > 1 else {}
     cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
                                 "run": {"device": device, "duration": duration, "settle_time": settle,
-                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": seed_start}})
+                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": seed_start,
+                                        "record_rate": record_rate}})
     t0 = time.perf_counter()
     res = warpdamp.run(cfg, path, progress=False, overwrite=True)  # its own scratch file
     return time.perf_counter() - t0, res.summary
@@ -83,6 +84,11 @@ def main(argv=None):
                    help="print the table of several convergence.json files of the same schemes and bands, their seeds "
                         "pooled (no records are made)")
     p.add_argument("--fmax", type=float, default=1000.0, help="highest mode frequency read [Hz]")
+    p.add_argument("--bands", default=None,
+                   help="mode bands 'lo:hi,...' [Hz] (default: found in case 0 of the reference; calls to be pooled by "
+                        "--combine must read the same bands)")
+    p.add_argument("--record-rate", type=float, default=50000.0,
+                   help="recorder sample rate [Hz] of every scheme (its steps a multiple of each --steps: 25000 for 40)")
     p.add_argument("--out", default="convergence")
     p.add_argument("--drop-h5", action="store_true", help="delete each record's HDF5 file once it is read")
     p.add_argument("--reference", default="stage", choices=("stage", "subcycle1"),
@@ -95,11 +101,17 @@ def main(argv=None):
     os.makedirs(a.out, exist_ok=True)
     ref_run = ("stage", 1) if a.reference == "stage" else ("subcycle", 1)
     runs = [ref_run] + [("subcycle", int(n)) for n in a.steps.split(",") if n and ("subcycle", int(n)) != ref_run]
-    table, bands, ref = [], None, None
+    table, ref = [], None
+    bands = None
+    if a.bands:
+        from warpdamp.post.cli import parse_bands
+
+        bands = parse_bands(a.bands)
     for coupling, n in runs:
         name = f"{coupling}{n if coupling == 'subcycle' else ''}_seeds{a.seeds}"
         path = os.path.join(a.out, name + ".h5")
-        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path, a.seed_start)
+        wall, summary = record(a.device, coupling, n, a.duration, a.settle, a.balls, a.seeds, path, a.seed_start,
+                               a.record_rate)
         bands, rows = modes(path, a.block, bands, a.fmax)
         if a.drop_h5:
             os.remove(path)

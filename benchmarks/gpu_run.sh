@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -402,13 +402,55 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
       --variants 4:float64:16:owner:2,8:float64:16:owner:1 ;;
   esac
   case $what in
+  gl)
+    # the close's Gauss-Legendre ledger (b94cc75) on the card: the CUDA tests of the ledger, the interval's close and
+    # the riding sample; then one case at 10, 20 and 40 particle steps per beam update and 16 cases at 10 (~3.5 min)
+    timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_ledger.py" "$repo/tests/test_subcycle.py" -k "ledger or close_of_cases or riding" 2>&1 \
+      | tail -6 | tee "$OUT/pytest_cuda_gl.txt"
+    for n in 10 20 40; do
+      rate=50000; [ $n -gt 20 ] && rate=25000
+      T=60 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps $n --record-rate $rate \
+        --variants 8:float64:1:owner
+    done
+    T=60 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
+      --variants 2:float64:16:owner:5 ;;
+  esac
+  case $what in
+  paper40)
+    # the paper's test on the card: a 40 s random-vibration record of the 93 % case (28 balls in each of 80 cells,
+    # 10 N RMS, STEPS steps per beam update), then its H1 FRFs (4 s Hann blocks, 50 % overlap) and mode table; the
+    # result file stays on the card, its acquisition, FRF file, table and plot come back (~8 min)
+    rm -f /tmp/paper40.h5
+    timeout ${T:-560} python3 -c "
+import warpdamp
+run = {'device': '${DEV:-cuda:0}', 'duration': ${DUR:-40.0}, 'coupling': 'subcycle', 'subcycle_steps': ${STEPS:-10}}
+if '${SETTLE:-}':
+    run['settle_time'] = float('${SETTLE:-0}')
+r = warpdamp.run({'particles': {'per_cell': 28}, 'run': run}, '/tmp/paper40.h5', progress=False, overwrite=True)
+s = r.summary
+print('paper40', s['coupling'], 'closure', s['energy_closure'], 'record wall', round(s['record_wall_s'], 1),
+      's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 3), 'settle wall', round(s['settle_wall_s'], 1))
+" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ ' | tee -a "$OUT/paper40.txt"
+    timeout 60 python3 -m warpdamp.cli frf /tmp/paper40.h5 --block 4 --out "$OUT/paper40_frf" 2>&1 | tail -30 \
+      | tee -a "$OUT/paper40.txt"
+    timeout 30 python3 -c "
+import h5py
+with h5py.File('/tmp/paper40.h5') as f, h5py.File('$OUT/paper40_acq.h5', 'w') as g:
+    f.copy('acquisition', g)
+    for k, v in f.attrs.items():
+        g.attrs[k] = v
+" 2>&1 | tail -3 ;;
+  esac
+  case $what in
   converge)
-    # the 8-seed study of long records against the 1-step subcycled reference (the per-stage reference batch
-    # takes ~380 s per simulated second on an H100; REF=stage for it)
-    # (SEEDS seeds from SEED0; the JSON files of several calls pool with convergence.py --combine)
+    # the study of long records against the 1-step subcycled coupling (the per-stage reference batch takes ~380 s
+    # per simulated second on an H100; REF=stage for it): SEEDS seeds from SEED0 at STEPS steps per beam update, all
+    # recorded at 25 kHz (a whole number of 40-step intervals) and read in fixed bands, so that the JSON files of
+    # several calls pool with convergence.py --combine
     timeout ${T:-580} python3 "$repo/benchmarks/convergence.py" --device cuda:0 --duration ${CONV_S:-3} --block 1 \
-      --steps 10 --seeds ${SEEDS:-8} --seed-start ${SEED0:-1} --reference ${REF:-subcycle1} --drop-h5 \
-      --out "$OUT/convergence" 2>&1 \
+      --steps ${STEPS:-10} --seeds ${SEEDS:-8} --seed-start ${SEED0:-1} --reference ${REF:-subcycle1} --drop-h5 \
+      --bands ${BANDS:-20:120,150:420,450:800} --record-rate ${RATE:-25000} --out "$OUT/convergence" 2>&1 \
       | grep -v -e '^Module' -e 'warning' | tail -30 | tee "$OUT/convergence.txt" ;;
   esac
 done
