@@ -434,6 +434,8 @@ print('paper40', s['coupling'], 'closure', s['energy_closure'], 'record wall', r
 " 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ ' | tee -a "$OUT/paper40.txt"
     timeout 60 python3 -m warpdamp.cli frf /tmp/paper40.h5 --block 4 --out "$OUT/paper40_frf" 2>&1 | tail -30 \
       | tee -a "$OUT/paper40.txt"
+    timeout 60 python3 "$repo/examples/paper_table4.py" /tmp/paper40.h5 --out "$OUT/paper40_table4" 2>&1 | tail -12 \
+      | tee -a "$OUT/paper40.txt"
     timeout 30 python3 -c "
 import h5py
 with h5py.File('/tmp/paper40.h5') as f, h5py.File('$OUT/paper40_acq.h5', 'w') as g:
