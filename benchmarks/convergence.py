@@ -131,12 +131,27 @@ def main(argv=None):
     return 0
 
 
+#: the issue's licence of a faster coupling: its FRF peaks and half-power damping within 1 % of the reference
+LICENCE = 0.01
+
+
+def licence(mean, se, tol=LICENCE):
+    """Per mode and quantity (f, peak, zeta), whether the scheme is shown within ``tol`` of the reference: the mean
+    relative difference over the seeds plus two of its standard errors inside ``tol`` (bool array (n_modes, 3);
+    False where the standard error is not finite, as with one seed)."""
+    bound = np.abs(mean) + 2.0 * se
+    return np.isfinite(bound) & (bound < tol)
+
+
 def _print_modes(rows, mean, se):
+    ok = licence(mean, se)
     for k in range(rows.shape[1]):
         f, pk, z = rows[:, k].mean(axis=0)
         d, e = mean[k], se[k]
+        mark = ["yes" if v else "no" for v in ok[k]]
         print(f"  mode {k + 1}: f {f:8.2f} Hz ({d[0]:+.2%} +- {e[0]:.2%})  peak {pk:8.3f} ({d[1]:+.2%} +- {e[1]:.2%})"
-              f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})", flush=True)
+              f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})  within {LICENCE:.0%} at 2 SE: f {mark[0]}, peak {mark[1]},"
+              f" zeta {mark[2]}", flush=True)
 
 
 def _print_scatter(spread):

@@ -44,6 +44,17 @@ def test_pooled_seeds_give_the_paired_statistics_of_all_of_them(tmp_path, capsys
     assert f"({mean[1, 0]:+.2%} +- {se[1, 0]:.2%})" in line
 
 
+def test_the_licence_needs_the_mean_and_two_standard_errors_inside_one_per_cent():
+    """A scheme is licensed for a quantity only where |mean| + 2 SE < 1 %: a small mean with a wide scatter is not,
+    and one seed (no standard error) licenses nothing."""
+    lic = _module().licence
+    mean = np.array([[0.002, 0.002, 0.009]])
+    se = np.array([[0.001, 0.005, 0.0004]])
+    assert lic(mean, se).tolist() == [[True, False, True]]
+    assert lic(mean + 0.0006, se).tolist() == [[True, False, False]]
+    assert not lic(mean, np.full_like(se, np.nan)).any()
+
+
 def test_overlapping_seeds_or_other_schemes_are_refused(tmp_path):
     ref = np.ones((4, 2, 3))
     a = _study(tmp_path / "a.json", 1, ref, ref)
