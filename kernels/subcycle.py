@@ -664,6 +664,10 @@ def _close_case(
     c0 = case_cell_start[case]
     n_c = case_cell_count[case]
     interval = wp.float64(n_sub) * dt
+    # the drive at the interval's ends first: its loads (the step count, then the samples) overlap the reductions
+    t0 = wp.float64(step_count[0]) * dt
+    f0 = catmull_rom(drive_samples, case, t0, drive_rate)
+    f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
     # the ledger's cell terms
     part = _interval_vec()
     for k in range(local, n_c, nb):
@@ -693,9 +697,6 @@ def _close_case(
         if local == 0:
             _store_sums(ch, tot_m[0], n_modes - ch)
     block_sync()
-    t0 = wp.float64(step_count[0]) * dt
-    f0 = catmull_rom(drive_samples, case, t0, drive_rate)
-    f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
     hh = wp.float64(0.5) * interval
     for m in range(local, n_modes, nb):
         load = _shared_f64(m, zero, 0) / interval  # interval-mean modal load of the cells [N]
@@ -710,13 +711,12 @@ def _close_case(
               + propagator[case, m, 6] * u1)
         qdn = (propagator[case, m, 2] * q + propagator[case, m, 3] * qd + propagator[case, m, 5] * u0
                + propagator[case, m, 7] * u1)
-        modal_q[case, m] = qn
-        modal_qd[case, m] = qdn
-        modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
         # the mode's drive work and modal damping over the interval [J]: 3-point Gauss-Legendre on the mode's exact
         # trajectory under the same hold (``quadrature[case, m, g]``: the propagator to node g, the node, its weight;
         # the trapezoid of the interval's ends erred by ~(omega T)^2 / 12 of a mode's terms, 1.2 % for a 6 kHz mode at
-        # 10 steps: the ledger of a driven 93 % bed closed to 2.7e-3 with it, 1.5e-4 now; benchmarks/RESULTS.md)
+        # 10 steps: the ledger of a driven 93 % bed closed to 2.7e-3 with it, 1.5e-4 now; benchmarks/RESULTS.md).
+        # Read before the mode's new state is stored: a load after a store to another array waits for the store's
+        # round trip (the compiler cannot rule out that the arrays alias)
         dw = zero
         dm = zero
         for g in range(3):
@@ -726,21 +726,35 @@ def _close_case(
             wg = quadrature[case, m, g, 9]
             dw = dw + wg * (f0 + (f1 - f0) * fr) * qdg
             dm = dm + wg * qdg * qdg
+        modal_q[case, m] = qn
+        modal_qd[case, m] = qdn
+        modal_qdd[case, m] = u1 - two_zeta_om * qdn - om * om * qn
         _shared_f64(n_modes + 5 + 2 * m, interval * drive_psi[case, m] * dw, 1)
         _shared_f64(n_modes + 6 + 2 * m, interval * two_zeta_om * mass * dm, 1)
     block_sync()
     if local == 0:
+        # the ledger's 8 terms all read before any is written (one round trip, not one per term: see above)
+        e0 = energy[case, 0]
+        e1 = energy[case, 1]
+        e2 = energy[case, 2]
+        e3 = energy[case, 3]
+        e4 = energy[case, 4]
+        e5 = energy[case, 5]
+        e6 = energy[case, 6]
+        e7 = energy[case, 7]
         dw = zero
         dm = zero
         for m in range(n_modes):
             dw = dw + _shared_f64(n_modes + 5 + 2 * m, zero, 0)
             dm = dm + _shared_f64(n_modes + 6 + 2 * m, zero, 0)
-        energy[case, 0] = energy[case, 0] + dw
-        energy[case, 1] = energy[case, 1] + dm
-        for j in range(4):
-            energy[case, 2 + j] = energy[case, 2 + j] + _shared_f64(n_modes + j, zero, 0)
-        energy[case, 6] = energy[case, 6] + hh * (f0 + f1)
-        energy[case, 7] = energy[case, 7] + _shared_f64(n_modes + 4, zero, 0)
+        energy[case, 0] = e0 + dw
+        energy[case, 1] = e1 + dm
+        energy[case, 2] = e2 + _shared_f64(n_modes, zero, 0)
+        energy[case, 3] = e3 + _shared_f64(n_modes + 1, zero, 0)
+        energy[case, 4] = e4 + _shared_f64(n_modes + 2, zero, 0)
+        energy[case, 5] = e5 + _shared_f64(n_modes + 3, zero, 0)
+        energy[case, 6] = e6 + hh * (f0 + f1)
+        energy[case, 7] = e7 + _shared_f64(n_modes + 4, zero, 0)
 
 
 @wp.func
@@ -764,8 +778,10 @@ def _sample_case(
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     for m in range(local, modal_q.shape[1], nb):
-        rec_q[row, case, m] = modal_q[case, m]
-        rec_qd[row, case, m] = modal_qd[case, m]
+        q = modal_q[case, m]  # both read before either is written (one round trip)
+        qd = modal_qd[case, m]
+        rec_q[row, case, m] = q
+        rec_qd[row, case, m] = qd
     for k in range(local, 8, nb):
         rec_case[row, case, k] = energy[case, k]
     c0 = case_cell_start[case]
