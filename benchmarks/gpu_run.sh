@@ -414,7 +414,14 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
         --variants 8:float64:1:owner
     done
     T=60 bench --balls 28 --settle 0.05 --pre-drive 0.02 --sim-time 0.005 --subcycle-steps 10 \
-      --variants 2:float64:16:owner:5 ;;
+      --variants 2:float64:16:owner:5
+    # this commit against the staged baselines of .device/base (if carried), one case, alternating
+    if ls "$repo"/.device/base/*.tar >/dev/null 2>&1; then
+      for i in 1 2; do
+        T=60 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1
+        baselines 0.02
+      done
+    fi ;;
   esac
   case $what in
   paper40)
