@@ -104,17 +104,16 @@ def block_sync():
 
 _FENCE = """
 #if defined(__CUDA_ARCH__)
-asm volatile("fence.acq_rel.gpu;" ::: "memory");
+__threadfence();
 #endif
 """
 
 
 @wp.func_native(_FENCE)
 def _fence():
-    """Acquire-release fence of the device (PTX ``fence.acq_rel.gpu``): before a block's counter increment (a relaxed
-    atomic), the release of its global writes; after the increment that finds the case complete, the acquire of every
-    other block's. The lighter half of CUDA's ``__threadfence`` (``fence.sc.gpu``), whose sequential consistency the
-    counter pattern does not need. A no-op on the CPU, whose launches run one block at a time."""
+    """Memory fence of the device (CUDA ``__threadfence``: this thread's global writes before it are seen by every
+    block before its writes after it; a no-op on the CPU, whose launches run one block at a time). A lighter
+    ``fence.acq_rel.gpu`` was timed on an H200 on 2026-12-20 with no gain (benchmarks/RESULTS.md) and not kept."""
     ...
 
 
