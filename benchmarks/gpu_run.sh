@@ -404,7 +404,7 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
   case $what in
   gl)
     # the close's Gauss-Legendre ledger (b94cc75) on the card: the CUDA tests of the ledger, the interval's close and
-    # the riding sample; then one case at 10, 20 and 40 particle steps per beam update and 16 cases at 10 (~3.5 min)
+    # the riding sample; then one case at 10, 20 and 40 particle steps per beam update and 16 cases at 10 (~2.5 min)
     timeout 150 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_ledger.py" "$repo/tests/test_subcycle.py" -k "ledger or close_of_cases or riding" 2>&1 \
       | tail -6 | tee "$OUT/pytest_cuda_gl.txt"
