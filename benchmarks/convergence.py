@@ -143,8 +143,20 @@ def licence(mean, se, tol=LICENCE):
     return np.isfinite(bound) & (bound < tol)
 
 
+def seeds_needed(mean, se, n, tol=LICENCE):
+    """Per mode and quantity, the seeds at which the licence would hold if the mean difference and the per-seed
+    scatter (``se * sqrt(n)`` over ``n`` seeds) stayed as they are: ``(2 sigma / (tol - |mean|))^2`` rounded up;
+    infinite where ``|mean| >= tol`` (no number of seeds licenses it) or the scatter is not finite."""
+    sigma = np.asarray(se, dtype=float) * np.sqrt(n)
+    room = tol - np.abs(np.asarray(mean, dtype=float))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        need = np.ceil((2.0 * sigma / room) ** 2)
+    return np.where((room > 0) & np.isfinite(need), need, np.inf)
+
+
 def _print_modes(rows, mean, se):
     ok = licence(mean, se)
+    need = seeds_needed(mean, se, rows.shape[0])
     for k in range(rows.shape[1]):
         f, pk, z = rows[:, k].mean(axis=0)
         d, e = mean[k], se[k]
@@ -152,6 +164,10 @@ def _print_modes(rows, mean, se):
         print(f"  mode {k + 1}: f {f:8.2f} Hz ({d[0]:+.2%} +- {e[0]:.2%})  peak {pk:8.3f} ({d[1]:+.2%} +- {e[1]:.2%})"
               f"  zeta {z:.4f} ({d[2]:+.2%} +- {e[2]:.2%})  within {LICENCE:.0%} at 2 SE: f {mark[0]}, peak {mark[1]},"
               f" zeta {mark[2]}", flush=True)
+        short = [f"{q} ~{need[k, j]:.0f}" if np.isfinite(need[k, j]) else f"{q} none (its mean is outside)"
+                 for j, q in enumerate(("f", "peak", "zeta")) if not ok[k, j] and rows.shape[0] > 1]
+        if short:
+            print(f"    seeds for the licence at this mean and scatter: {', '.join(short)}", flush=True)
 
 
 def _print_scatter(spread):

@@ -55,6 +55,19 @@ def test_the_licence_needs_the_mean_and_two_standard_errors_inside_one_per_cent(
     assert not lic(mean, np.full_like(se, np.nan)).any()
 
 
+def test_the_seeds_a_licence_needs_follow_from_the_mean_and_the_scatter():
+    """With a mean difference of 0.4 % and a per-seed scatter of 1.5 % (SE 0.3 % over 25 seeds), 2 SE must fall under
+    the 0.6 % left: sigma / sqrt(n) < 0.3 %, n >= 25; a mean of 1 % or more is licensed by no number of seeds."""
+    need = _module().seeds_needed
+    mean = np.array([[0.004, 0.012, 0.004]])
+    se = np.array([[0.003, 0.001, np.nan]])
+    got = need(mean, se, 25)
+    assert got[0, 0] == 25.0
+    assert np.isinf(got[0, 1]) and np.isinf(got[0, 2])
+    # twice the scatter needs four times the seeds
+    assert need(mean, 2 * se, 25)[0, 0] == 100.0
+
+
 def test_overlapping_seeds_or_other_schemes_are_refused(tmp_path):
     ref = np.ones((4, 2, 3))
     a = _study(tmp_path / "a.json", 1, ref, ref)
