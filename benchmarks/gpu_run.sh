@@ -41,6 +41,13 @@ baselines() {
       --subcycle-steps 10 --variants 8:float64:1
   done
 }
+# this commit and the baselines of .device/base, one case each, alternating, two rounds:  alternate TIMEOUT SIM
+alternate() {
+  for i in 1 2; do
+    T=$1 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time "$2" --subcycle-steps 10 --variants 8:float64:1
+    baselines "$2"
+  done
+}
 # the CUDA tests of the one-launch interval's close and the riding sample (and more with extra -k terms):
 #   cudaclose SECONDS [FILES_AND_TERMS]
 cudaclose() {
@@ -77,10 +84,7 @@ for what in "${@:-all}"; do
   case $what in
   ab)
     # this commit against the baselines of .device/base, alternating, on the driven bed of a record
-    for i in 1 2; do
-      T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
-      baselines 0.05
-    done ;;
+    alternate 120 0.05 ;;
   esac
   case $what in
   mini)
@@ -417,10 +421,7 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
       --variants 2:float64:16:owner:5
     # this commit against the staged baselines of .device/base (if carried), one case, alternating
     if ls "$repo"/.device/base/*.tar >/dev/null 2>&1; then
-      for i in 1 2; do
-        T=60 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1
-        baselines 0.02
-      done
+      alternate 60 0.02
     fi ;;
   esac
   case $what in
