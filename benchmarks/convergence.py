@@ -27,14 +27,15 @@ import time
 import numpy as np
 
 
-def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_start=1, record_rate=50000.0):
+def record(device, coupling, n_sub, duration, settle, balls, seeds, path, seed_start=1, record_rate=None):
     import warpdamp
 
     sweep = {"run.seed": list(range(seed_start, seed_start + seeds))} if seeds > 1 else {}
-    cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
-                                "run": {"device": device, "duration": duration, "settle_time": settle,
-                                        "coupling": coupling, "subcycle_steps": n_sub, "seed": seed_start,
-                                        "record_rate": record_rate}})
+    run = {"device": device, "duration": duration, "settle_time": settle, "coupling": coupling,
+           "subcycle_steps": n_sub, "seed": seed_start}
+    if record_rate is not None:  # else the config's default
+        run["record_rate"] = record_rate
+    cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep, "run": run})
     t0 = time.perf_counter()
     res = warpdamp.run(cfg, path, progress=False, overwrite=True)  # its own scratch file
     return time.perf_counter() - t0, res.summary
@@ -87,8 +88,9 @@ def main(argv=None):
     p.add_argument("--bands", default=None,
                    help="mode bands 'lo:hi,...' [Hz] (default: found in case 0 of the reference; calls to be pooled by "
                         "--combine must read the same bands)")
-    p.add_argument("--record-rate", type=float, default=50000.0,
-                   help="recorder sample rate [Hz] of every scheme (its steps a multiple of each --steps: 25000 for 40)")
+    p.add_argument("--record-rate", type=float, default=None,
+                   help="recorder sample rate [Hz] of every scheme (its steps a multiple of each --steps: 25000 for 40; "
+                        "default: the config's run.record_rate)")
     p.add_argument("--out", default="convergence")
     p.add_argument("--drop-h5", action="store_true", help="delete each record's HDF5 file once it is read")
     p.add_argument("--reference", default="stage", choices=("stage", "subcycle1"),
