@@ -25,7 +25,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
           settle: float = 0.001, coupling: str = "stage", n_sub: int = 10, lanes: int | None = None,
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
           pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None,
-          profiler_window: bool = False, threads: int = 1):
+          profiler_window: bool = False, threads: int = 1, skin_radii: float | None = None,
+          list_steps: int | None = None):
     import warp as wp
 
     import warpdamp
@@ -53,7 +54,10 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
                                 contact_precision=contact_precision,
                                 **({"phase_clocks": True} if phase_clocks else {}),
                                 **({"layout": layout} if layout else {}),
-                                **({"threads": threads} if threads > 1 else {}))
+                                **({"threads": threads} if threads > 1 else {}),
+                                **({"skin": skin_radii * float(np.min(model.host["particle_radius"]))}
+                                   if skin_radii else {}),
+                                **({"list_steps": list_steps} if list_steps else {}))
     every = int(round(1.0 / (record_rate * model.dt)))
     # samples per block, as warpdamp.run records (one CUDA graph per block)
     rows = block_rows or (1000 if coupling == "subcycle" else 50)
@@ -111,6 +115,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "lanes": getattr(solver, "lanes", None), "block_dim": getattr(solver, "block_dim", None),
         "min_blocks": getattr(solver, "min_blocks", None), "threads": getattr(solver, "threads", 1), "contact_precision": getattr(solver, "contact_precision", "float64"),
         "layout": getattr(solver, "layout", "items (baseline)") if coupling == "subcycle" else None, "samples_per_graph": rows,
+        "skin_m": getattr(solver, "skin", None), "list_steps": getattr(solver, "list_steps", None),
         "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
         "us_per_step": wall / steps * 1e6,
         "block_wall_s": np.diff([0.0] + block_ends).tolist(),
@@ -248,6 +253,10 @@ def main(argv=None):
                         "--profile-from-start off)")
     p.add_argument("--threads", type=int, default=1,
                    help="CPU threads the subcycled kernel's cells are split over (run.cpu_threads)")
+    p.add_argument("--skin", type=float, dest="skin_radii",
+                   help="contact-list skin of the subcycled kernel, in radii of the smallest particle (default: the "
+                        "solver's)")
+    p.add_argument("--list-steps", type=int, help="steps between contact-list rebuilds (default: the solver's)")
     p.add_argument("--json", help="append the result as a JSON line to this file")
     p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
@@ -267,14 +276,16 @@ def main(argv=None):
                              block_rows=a.block_rows, contact_precision=prec, settle=a.settle,
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
                              layout=rest[0] if rest and rest[0] else None,
-                             profiler_window=a.profiler_window, threads=a.threads))
+                             profiler_window=a.profiler_window, threads=a.threads,
+                             skin_radii=a.skin_radii, list_steps=a.list_steps))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,
               n_sub=a.subcycle_steps, lanes=a.lanes, min_blocks=a.min_blocks, block_rows=a.block_rows,
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
               phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout,
-              profiler_window=a.profiler_window, threads=a.threads)
+              profiler_window=a.profiler_window, threads=a.threads, skin_radii=a.skin_radii,
+              list_steps=a.list_steps)
     _report(a, r)
     return 0
 
@@ -283,7 +294,8 @@ def _report(a, r):
     print(f"{r['device']}  warp {r['warp']}  {r['cases']} case(s) x {r['cells_per_case']} cells x "
           f"{r['balls_per_cell']} balls = {r['particles']} particles, graph={r['cuda_graph']}, "
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
-             f"min blocks {r['min_blocks']}, {r.get('threads', 1)} CPU threads, contact {r['contact_precision']}, layout {r.get('layout')})" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
+             f"min blocks {r['min_blocks']}, {r.get('threads', 1)} CPU threads, contact {r['contact_precision']}, layout {r.get('layout')}, "
+             f"skin {r.get('skin_m') or 0:.3g} m, lists every {r.get('list_steps')} steps)" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
     print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive: "
           f"{r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step (blocks: " + ", ".join(f"{b:.3f}" for b in r["block_wall_s"]) + " s)")

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|ownerclocks|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -74,6 +74,20 @@ for what in "${@:-all}"; do
     T=${T1:-200} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 \
       --variants 8:float64:1,4:float64:16,8:float32:1,4:float32:16,16:float64:1,4:float64:1,8:float64:16
     T=60 bench --balls 28 --sim-time 0.02 --subcycle-steps 10 --variants 8:float64:1 ;;
+  esac
+  case $what in
+  skinlist)
+    # one contact-list rebuild per coupling interval at twice the skin (the same speed limit, skin / (4 list_steps
+    # dt) = 6.25 m/s for the paper's balls) against the default (a rebuild every 5 steps), alternating, one case and
+    # 16 cases (~2 min)
+    for i in 1 2; do
+      onecase 8:float64:1:owner
+      bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 --skin 0.2 --list-steps 10 \
+        --variants 8:float64:1:owner
+    done
+    bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 --variants 2:float64:16:owner
+    bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 --skin 0.2 --list-steps 10 \
+      --variants 2:float64:16:owner ;;
   esac
   case $what in
   ownerclocks)
