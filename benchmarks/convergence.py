@@ -179,17 +179,20 @@ def _print_scatter(spread):
 
 def combine(paths):
     """The study's table over the seeds of several ``convergence.json`` files (``--seed-start`` calls of the same
-    schemes, duration, block and bands): each scheme's rows of all files stacked, paired with the reference's of
-    the same file (its first run)."""
+    reference, duration, block and bands): each scheme's rows of the files that ran it stacked, paired with the
+    reference's of the same file (its first run), so that a later call may run fewer schemes than an earlier one."""
     studies = []
     for path in paths:
         with open(path) as f:
             studies.append(json.load(f))
     first = studies[0]
-    names = [r["run"].split("_seeds")[0] for r in first["runs"]]
+
+    def schemes(s):
+        return [r["run"].split("_seeds")[0] for r in s["runs"]]
+
     for s in studies[1:]:
-        if [r["run"].split("_seeds")[0] for r in s["runs"]] != names or s["bands"] != first["bands"]:
-            raise SystemExit(f"combine: the studies differ in their schemes or bands ({paths})")
+        if schemes(s)[:1] != schemes(first)[:1] or s["bands"] != first["bands"]:
+            raise SystemExit(f"combine: the studies differ in their reference scheme or bands ({paths})")
         for key in ("duration", "block", "balls", "reference"):
             if s["args"][key] != first["args"][key]:
                 raise SystemExit(f"combine: the studies differ in {key}: {s['args'][key]} / {first['args'][key]}")
@@ -201,10 +204,15 @@ def combine(paths):
     ref = np.concatenate([np.asarray(s["runs"][0]["modes_per_seed"]) for s in studies])
     print(f"{len(studies)} studies, {ref.shape[0]} seeds ({', '.join(f'{a}..{a + n - 1}' for a, n in seeds)}), "
           f"{first['args']['duration']} s records, {first['args']['block']} s blocks")
-    for j, name in enumerate(names):
-        rows = np.concatenate([np.asarray(s["runs"][j]["modes_per_seed"]) for s in studies])
-        mean, se = paired(rows, ref)
-        print(name)
+    names = []
+    for s in studies:
+        names += [n for n in schemes(s) if n not in names]
+    for name in names:
+        have = [s for s in studies if name in schemes(s)]
+        rows = np.concatenate([np.asarray(s["runs"][schemes(s).index(name)]["modes_per_seed"]) for s in have])
+        ref_j = np.concatenate([np.asarray(s["runs"][0]["modes_per_seed"]) for s in have])
+        mean, se = paired(rows, ref_j)
+        print(name + (f" ({rows.shape[0]} of the {ref.shape[0]} seeds)" if len(have) < len(studies) else ""))
         _print_modes(rows, mean, se)
     _print_scatter(ref.std(axis=0, ddof=1) / ref.mean(axis=0))
     return 0

@@ -80,3 +80,29 @@ def test_overlapping_seeds_or_other_schemes_are_refused(tmp_path):
     Path(b).write_text(json.dumps(d))
     with pytest.raises(SystemExit, match="duration"):
         _module().main(["--combine", a, b])
+
+
+def test_a_scheme_pools_over_the_studies_that_ran_it(tmp_path, capsys):
+    """A later call that runs only the 10-step scheme: that scheme pools over both calls' seeds (paired with each
+    call's own reference), a scheme of the first call alone over its seeds alone; another reference is refused."""
+    rng = np.random.default_rng(3)
+    ref_a, ref_b = 1.0 + 0.1 * rng.random((4, 2, 3)), 1.0 + 0.1 * rng.random((3, 2, 3))
+    sub_a, sub_b = ref_a * 1.02, ref_b * 0.99
+    a = _study(tmp_path / "a.json", 1, ref_a, sub_a)
+    d = json.loads(Path(a).read_text())
+    d["runs"].append({"run": "subcycle20_seeds4", "modes_per_seed": (ref_a * 1.05).tolist()})
+    Path(a).write_text(json.dumps(d))
+    b = _study(tmp_path / "b.json", 5, ref_b, sub_b)
+    assert _module().main(["--combine", a, b]) == 0
+    out = capsys.readouterr().out
+    rel = np.concatenate([sub_a / ref_a, sub_b / ref_b])[:, 0, 0] - 1.0
+    lines = out.splitlines()
+    i10 = lines.index("subcycle10")
+    assert f"({rel.mean():+.2%} +- {rel.std(ddof=1) / np.sqrt(7):.2%})" in lines[i10 + 1]
+    i20 = lines.index("subcycle20 (4 of the 7 seeds)")
+    assert "(+5.00% +- 0.00%)" in lines[i20 + 1]
+    d = json.loads(Path(b).read_text())
+    d["runs"][0]["run"] = "stage_seeds3"
+    Path(b).write_text(json.dumps(d))
+    with pytest.raises(SystemExit, match="reference"):
+        _module().main(["--combine", a, b])
