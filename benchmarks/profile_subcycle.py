@@ -8,7 +8,7 @@ change them; prints one line per variant.
 States: ``deposited`` (the benchmark's 1 ms settle after the random deposition) and ``stirred`` (``--settle``
 under gravity, then ``--drive`` of the random drive through the subcycled coupling, as a record sees it).
 Variants: list rebuild every 5 (default), 10 or 1 steps; skins of r/10 (default), r/1000 (about the closed
-contacts only) and r/4; the float32 law; a law without contact arithmetic; zero steps (the launch's fixed cost: load, tile sums, store); an
+contacts only) and r/4; r/5 with one rebuild per 10-step interval (the default speed limit); the float32 law; a law without contact arithmetic; zero steps (the launch's fixed cost: load, tile sums, store); an
 empty kernel of the same grid (a graph node's own cost); on CUDA the phase clocks of a profiling build (thread
 0's cycles per phase of each block: load, list rebuilds, item evaluations, particle sums and advances, write-back).
 """
@@ -136,7 +136,9 @@ def main(argv=None):
         n_pairs, max_pairs, n_closed = items(model, state, 0.1 * r)
         for label, kw, n_sub in (("default", {}, 10), ("lists every 10 steps", {"list_steps": 10}, 10),
                                  ("lists every step", {"list_steps": 1}, 10), ("skin r/1000", {"skin": 1e-3 * r}, 10),
-                                 ("skin r/4", {"skin": 0.25 * r}, 10), ("float32 law", {"contact_precision": "float32"}, 10),
+                                 ("skin r/4", {"skin": 0.25 * r}, 10),
+                                 ("skin r/5, lists every 10", {"skin": 0.2 * r, "list_steps": 10}, 10),
+                                 ("float32 law", {"contact_precision": "float32"}, 10),
                                  ("no contact law", {"law": null_law}, 10), ("zero steps", {}, 0)):
             s = SolverSubcycle(model, 10, lanes=a.lanes, **kw)
             s.modal_qdd.assign(qdd)
@@ -158,7 +160,7 @@ def main(argv=None):
                    "pairs_in_skin_mean": n_pairs, "pairs_in_skin_max": max_pairs, "closed_pairs_mean": n_closed,
                    "items_pairs_at_this_skin": items(model, state, s.skin)[0] if kw.get("skin") else n_pairs}
             rows.append(row)
-            print(f"{name:9s} {label:22s} lanes {s.lanes:2d} block {s.block_dim:3d}: {per_launch:9.2f} us per launch "
+            print(f"{name:9s} {label:24s} lanes {s.lanes:2d} block {s.block_dim:3d}: {per_launch:9.2f} us per launch "
                   f"({row['us_per_step']:.2f} us per step); pairs in skin {row['items_pairs_at_this_skin']:.1f} "
                   f"(r/10: {n_pairs:.1f}, max {max_pairs:.0f}), closed {n_closed:.1f}", flush=True)
         # an empty kernel of the particle kernel's grid: what a graph node costs by itself
@@ -221,7 +223,7 @@ def main(argv=None):
         for label, solver in (("sample, subcycled", base), ("sample, per-stage", SolverRK4(model, use_graph=False))):
             buf.sample(solver, state, 0)  # load the kernels
             wall = _timed(dev, lambda: buf.sample(solver, state, 0), a.launches)
-            print(f"{name:9s} {label:22s}: {wall / a.launches * 1e6:9.2f} us per sample", flush=True)
+            print(f"{name:9s} {label:24s}: {wall / a.launches * 1e6:9.2f} us per sample", flush=True)
             rows.append({"state": name, "variant": label, "us_per_sample": wall / a.launches * 1e6})
     if a.json:
         with open(a.json, "a") as f:
