@@ -191,7 +191,7 @@ def main(argv=None):
             mean, worst = ck.mean(axis=0), ck.max(axis=0)
             ghz = mean[CLOCK_COLUMNS - 1] / (wall / a.launches) * 1e-9  # cycles of the block over the launch's wall
             names = CLOCK_PHASES
-            per = (1, 1, 40, 40, 1, 1)  # per launch, or per stage (10 steps x 4 stages)
+            per = (1, 1, 40, 40, 1, 1, 1)  # per launch, or per stage (10 steps x 4 stages)
             print(f"{name:9s} phase clocks (10 steps per launch; {wall / a.launches * 1e6:.2f} us per launch; "
                   f"block clock over launch wall {ghz:.3f} GHz):", flush=True)
             for j, label in enumerate(names):

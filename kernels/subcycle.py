@@ -261,9 +261,10 @@ def _clock() -> wp.int64:
 
 #: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
 #: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
-#: advances of the stages, in the write-back and reduction, and in all (the owner layout's stages are one phase,
-#: counted as "stage items"; its "stage sums" stay 0)
-CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "total")
+#: advances of the stages, in the write-back, reduction and the interval's counter, in the close of a case (the
+#: sample's row and the modal update, by the block that finished its case last; 0 in the others), and in all (the
+#: owner layout's stages are one phase, counted as "stage items"; its "stage sums" stay 0)
+CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total")
 CLOCK_COLUMNS = len(CLOCK_PHASES)
 
 
@@ -997,6 +998,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ck2 = wp.int64(0)
             ck3 = wp.int64(0)
             ck4 = wp.int64(0)
+            ck5 = wp.int64(0)
             # load the cell into shared memory
             for p in range(g, count, groups):
                 if sub == 0:
@@ -1441,6 +1443,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         close_count[case] = 0
                     _shared_i32(0, closer, 1)
                 block_sync()
+                if wp.static(clocks):
+                    t_now = _clock()
+                    ck4 = ck4 + (t_now - t_last)
+                    t_last = t_now
                 if _shared_i32(0, 0, 0) != 0:
                     _fence()
                     if sampling:  # the row of the state the launch started from, before the modal update
@@ -1458,6 +1464,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:
                         step_count[0] = step_count[0] + wp.int64(n_sub)
                         close_count[n_cases] = 0
+                if wp.static(clocks):
+                    t_now = _clock()
+                    ck5 = ck5 + (t_now - t_last)
+                    t_last = t_now
             # the next launch reuses the shared buffers
             block_sync()
             if wp.static(clocks):
@@ -1470,7 +1480,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     clock_out[c, 2] = clock_out[c, 2] + ck2
                     clock_out[c, 3] = clock_out[c, 3] + ck3
                     clock_out[c, 4] = clock_out[c, 4] + ck4
-                    clock_out[c, 5] = clock_out[c, 5] + (t_last - t_start)
+                    clock_out[c, 5] = clock_out[c, 5] + ck5
+                    clock_out[c, 6] = clock_out[c, 6] + (t_last - t_start)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})
