@@ -56,3 +56,20 @@ def test_the_timed_closure_flags_a_ledger_that_does_not_close():
     qd_bad[40] = np.nan
     case[:, 0, ENERGY_NAMES.index("drive_work")] = t
     assert bench._timed_closure(model, [(q[:25], qd_bad[:25], case[:25]), (q[25:], qd_bad[25:], case[25:])]) == np.inf
+
+
+def test_one_rebuild_per_interval_at_twice_the_skin_times_the_same_run(device):
+    """``--skin`` and ``--list-steps`` reach the solver and are reported, and the variant they make (skin r/5, one
+    rebuild per 10-step interval: the default's speed limit) times the same physics: its lists hold every partner
+    the default's do, so the timed ledger is the default's (bitwise on the CPU; to round-off on CUDA)."""
+    bench = _bench_module().bench
+    kw = dict(settle=0.002, pre_drive=0.001, coupling="subcycle", block_rows=10)
+    base = bench(device, 6, 1, 0.0004, **kw)
+    alt = bench(device, 6, 1, 0.0004, skin_radii=0.2, list_steps=10, **kw)
+    assert base["list_steps"] == 5 and alt["list_steps"] == 10
+    assert alt["skin_m"] == pytest.approx(2.0 * base["skin_m"], rel=1e-12)
+    assert alt["skin_m"] / (4 * alt["list_steps"]) == pytest.approx(base["skin_m"] / (4 * base["list_steps"]))
+    if device == "cpu":
+        assert alt["energy_closure"] == base["energy_closure"]
+    else:
+        assert alt["energy_closure"] == pytest.approx(base["energy_closure"], rel=1e-6, abs=1e-12)
