@@ -3,6 +3,7 @@ particle-plane candidates within the skin (a tenth of the radius), as the kernel
 rebuild; prints their mean and largest counts against the kernel's capacity.
 
     python benchmarks/contact_items.py --balls 28 --settle 0.02
+    python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2,0.25,0.5
 """
 
 from __future__ import annotations
@@ -42,6 +43,38 @@ def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
     return np.asarray(pairs), np.asarray(planes)
 
 
+def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu", seed: int = 1):
+    """The owner layout's list length of every particle of the settled fill (cell mates and planes within the skin),
+    for each skin [in radii of the smallest ball]: {skin: array (n_particles,)}."""
+    import warp as wp
+
+    import warpdamp
+    from warpdamp.api import build, settle as settle_fn
+    from warpdamp.solver import SolverRK4
+
+    wp.config.quiet = True
+    cfg = warpdamp.load_config({"particles": {"per_cell": balls},
+                                "run": {"duration": 0.01, "settle_time": settle, "seed": seed, "device": device}})
+    model, _, _ = build(cfg, device)
+    state = model.state()
+    settle_fn(model, state, SolverRK4(model), settle)
+    q = state.particle_q.numpy()
+    h = model.host
+    shape, radius = h["shape"], h["particle_radius"]
+    out = {}
+    for frac in skins:
+        skin = frac * float(radius.min())
+        counts = []
+        for s, n in zip(h["cell_particle_start"], h["cell_particle_count"]):
+            x, r = q[s:s + n], radius[s:s + n]
+            d = np.linalg.norm(x[:, None] - x[None], axis=2)
+            np.fill_diagonal(d, np.inf)
+            gap = shape.offsets[None, :] - x @ shape.normals.T
+            counts.append(np.sum(d < r[:, None] + r[None] + skin, 1) + np.sum(gap < r[:, None] + skin, 1))
+        out[frac] = np.concatenate(counts)
+    return out
+
+
 def main(argv=None):
     from warpdamp.kernels.subcycle import ITEM_CAPACITY
 
@@ -50,7 +83,15 @@ def main(argv=None):
     p.add_argument("--settle", type=float, default=0.02, help="settle under gravity [s]")
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--device", default="cpu")
+    p.add_argument("--skins", help="comma-separated skins in radii (e.g. 0.1,0.2,0.25): print instead each particle's "
+                   "candidates (the owner layout's list length) at each, against the 8 lanes of a group")
     a = p.parse_args(argv)
+    if a.skins:
+        got = candidates_per_particle(a.balls, a.settle, [float(x) for x in a.skins.split(",")], a.device, a.seed)
+        for frac, c in got.items():
+            print(f"skin {frac:g} r: candidates per particle mean {c.mean():.2f}, most {c.max()}, above 8 "
+                  f"{np.mean(c > 8):.1%} ({len(c)} particles)")
+        return 0
     pairs, planes = count_items(a.balls, a.settle, a.device, a.seed)
     items = pairs + planes
     print(f"{a.balls} balls per cell, {len(items)} cells, {a.settle:g} s settle: pair items {pairs.mean():.1f} "
