@@ -14,9 +14,9 @@ import sys
 import numpy as np
 
 
-def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
-    """(pairs, planes) within the skin per cell, arrays (n_cells,), of the default 80-cell patch after a
-    ``settle`` [s] under gravity (cells at rest, so positions are relative to the cell and planes fixed)."""
+def _settled_fill(balls: int, settle: float, device: str, seed: int):
+    """The default 80-cell patch of ``balls`` per cell after a ``settle`` [s] under gravity: the particle positions
+    (n_particles, 3) [m] and the model's host arrays."""
     import warp as wp
 
     import warpdamp
@@ -29,8 +29,13 @@ def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
     model, _, _ = build(cfg, device)
     state = model.state()
     settle_fn(model, state, SolverRK4(model), settle)
-    q = state.particle_q.numpy()
-    h = model.host
+    return state.particle_q.numpy(), model.host
+
+
+def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
+    """(pairs, planes) within the skin per cell, arrays (n_cells,), of the default 80-cell patch after a
+    ``settle`` [s] under gravity (cells at rest, so positions are relative to the cell and planes fixed)."""
+    q, h = _settled_fill(balls, settle, device, seed)
     shape, radius = h["shape"], h["particle_radius"]
     skin = 0.1 * float(radius.min())
     pairs, planes = [], []
@@ -46,20 +51,7 @@ def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
 def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu", seed: int = 1):
     """The owner layout's list length of every particle of the settled fill (cell mates and planes within the skin),
     for each skin [in radii of the smallest ball]: {skin: array (n_particles,)}."""
-    import warp as wp
-
-    import warpdamp
-    from warpdamp.api import build, settle as settle_fn
-    from warpdamp.solver import SolverRK4
-
-    wp.config.quiet = True
-    cfg = warpdamp.load_config({"particles": {"per_cell": balls},
-                                "run": {"duration": 0.01, "settle_time": settle, "seed": seed, "device": device}})
-    model, _, _ = build(cfg, device)
-    state = model.state()
-    settle_fn(model, state, SolverRK4(model), settle)
-    q = state.particle_q.numpy()
-    h = model.host
+    q, h = _settled_fill(balls, settle, device, seed)
     shape, radius = h["shape"], h["particle_radius"]
     out = {}
     for frac in skins:
