@@ -10,7 +10,8 @@ under gravity, then ``--drive`` of the random drive through the subcycled coupli
 Variants: list rebuild every 5 (default), 10 or 1 steps; skins of r/10 (default), r/1000 (about the closed
 contacts only) and r/4; r/5 with one rebuild per 10-step interval (the default speed limit); the float32 law; a law without contact arithmetic; zero steps (the launch's fixed cost: load, tile sums, store); an
 empty kernel of the same grid (a graph node's own cost); on CUDA the phase clocks of a profiling build (thread
-0's cycles per phase of each block: load, list rebuilds, item evaluations, particle sums and advances, write-back).
+0's cycles per phase of each block: load, list rebuilds, item evaluations, particle sums and advances, write-back,
+the close of a case by its last block).
 """
 
 from __future__ import annotations
