@@ -261,9 +261,10 @@ def _clock() -> wp.int64:
 
 #: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
 #: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
-#: advances of the stages, in the write-back, reduction and the interval's counter, in the close of a case (the
-#: sample's row and the modal update, by the block that finished its case last; 0 in the others), and in all (the
-#: owner layout's stages are one phase, counted as "stage items"; its "stage sums" stay 0)
+#: advances of the stages, in the write-back, reduction and the case's counter, in the close (the case's sample row
+#: and modal update, by the block that finished its case last, then every block's fence and count of the launch's
+#: finished blocks), and in all (the owner layout's stages are one phase, counted as "stage items"; its "stage
+#: sums" stay 0)
 CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total")
 CLOCK_COLUMNS = len(CLOCK_PHASES)
 
