@@ -4,6 +4,12 @@ rebuild; prints their mean and largest counts against the kernel's capacity.
 
     python benchmarks/contact_items.py --balls 28 --settle 0.02
     python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2,0.25,0.5
+    python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2 --lanes 8:224,2:64
+
+With ``--lanes L:T`` (threads per particle : block threads) it also prints the owner layout's candidate-loop trips
+per warp at a stage: particle ``p`` of a cell is served by group ``p % (T / L)``, its ``L`` lanes taking every
+``L``-th candidate, and a warp runs the loop as often as its longest group needs (the stage's instructions per warp
+are those outside the loop plus the loop body's times these trips; ``benchmarks/sass_stage.py`` counts both).
 """
 
 from __future__ import annotations
@@ -67,6 +73,23 @@ def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu
     return out
 
 
+def warp_trips(counts: np.ndarray, lanes: int, threads: int) -> np.ndarray:
+    """The owner layout's candidate-loop trips per warp at a stage, for cells whose particles have ``counts``
+    candidates each, an array (n_cells, per_cell): particle ``p`` is served by group ``p % (threads // lanes)`` (a
+    group serving several particles runs their loops in turn), a lane of a group takes every ``lanes``-th candidate,
+    and a warp of ``32 // lanes`` groups loops as often as its longest group. Returns (n_cells, warps per block);
+    a warp with no particle has 0 trips."""
+    counts = np.asarray(counts)
+    if lanes < 1 or lanes > 32 or lanes & (lanes - 1) or threads % 32 or threads < lanes:
+        raise ValueError(f"lanes must be a power of two up to 32 and threads a multiple of 32, got {lanes}, {threads}")
+    groups = threads // lanes
+    per_group = -(-counts // lanes)  # a particle's trips: ceil(candidates / lanes)
+    trips = np.zeros((counts.shape[0], groups), dtype=int)
+    for p in range(counts.shape[1]):
+        trips[:, p % groups] += per_group[:, p]
+    return trips.reshape(counts.shape[0], threads // 32, 32 // lanes).max(axis=2)
+
+
 def main(argv=None):
     from warpdamp.kernels.subcycle import ITEM_CAPACITY
 
@@ -77,12 +100,23 @@ def main(argv=None):
     p.add_argument("--device", default="cpu")
     p.add_argument("--skins", help="comma-separated skins in radii (e.g. 0.1,0.2,0.25): print instead each particle's "
                    "candidates (the owner layout's list length) at each, against the 8 lanes of a group")
+    p.add_argument("--lanes", help="with --skins: comma-separated LANES:THREADS (e.g. 8:224,2:64): also print the "
+                   "owner layout's candidate-loop trips per warp at a stage for each")
     a = p.parse_args(argv)
+    layouts = []
+    for item in (a.lanes.split(",") if a.lanes else []):
+        lanes, _, threads = item.partition(":")
+        layouts.append((int(lanes), int(threads or 32 * max(1, -(-a.balls * int(lanes) // 32)))))
     if a.skins:
         got = candidates_per_particle(a.balls, a.settle, [float(x) for x in a.skins.split(",")], a.device, a.seed)
         for frac, c in got.items():
             print(f"skin {frac:g} r: candidates per particle mean {c.mean():.2f}, most {c.max()}, above 8 "
                   f"{np.mean(c > 8):.1%} ({len(c)} particles)")
+            for lanes, threads in layouts:
+                t = warp_trips(c.reshape(-1, a.balls), lanes, threads)
+                busy = t[t > 0]
+                print(f"  {lanes} lanes, {threads} threads: loop trips per warp mean {busy.mean():.2f}, most "
+                      f"{busy.max()}; lanes busy {c.sum() / (lanes * 32 / lanes * busy.sum()):.0%} of the loop's")
         return 0
     pairs, planes = count_items(a.balls, a.settle, a.device, a.seed)
     items = pairs + planes
