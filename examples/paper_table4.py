@@ -105,10 +105,12 @@ def main(argv=None) -> int:
                 rows.append(dict(result=path.name, case=c, balls=b, fill=FILL_FRACTION.get(b, float("nan")),
                                  status=status, record_s=rec_s, averages=frf.n_averages, mode=m,
                                  f_test=paper[0] if paper else (bare[0] if bare else np.nan),
-                                 f_paper=paper[1] if paper else np.nan, f_warpdamp=est.f_peak,
+                                 f_paper=paper[1] if paper else np.nan,
+                                 f_warpdamp=np.nan if est.at_edge else est.f_peak,
                                  zeta_test=paper[2] if paper else (bare[1] if bare else np.nan),
                                  zeta_paper=paper[3] if paper else np.nan, zeta_warpdamp=est.zeta_half_power,
-                                 peak_warpdamp=est.peak, coarse=est.coarse))
+                                 peak_warpdamp=np.nan if est.at_edge else est.peak, coarse=est.coarse,
+                                 no_peak=est.at_edge))
 
     def fmt(x, spec):
         return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
@@ -121,7 +123,8 @@ def main(argv=None) -> int:
         md.append(f"| {fmt(r['balls'], 'd')} | {fmt(r['fill'], '.0%')} | {r['record_s']:.1f} | {r['averages']} "
                   f"| {r['mode']} | {fmt(r['f_test'], '.2f')} | {fmt(r['f_paper'], '.2f')} "
                   f"| {fmt(r['f_warpdamp'], '.2f')} | {fmt(r['zeta_test'], '.3f')} | {fmt(r['zeta_paper'], '.3f')} "
-                  f"| {fmt(r['zeta_warpdamp'], '.4f')}{' (coarse)' if r['coarse'] else ''} | {fmt(ratio, '.2f')} "
+                  f"| {fmt(r['zeta_warpdamp'], '.4f')}{' (coarse)' if r['coarse'] else ''}"
+                  f"{' (no peak in the band)' if r['no_peak'] else ''} | {fmt(ratio, '.2f')} "
                   f"| {fmt(r['peak_warpdamp'], '.3g')} |")
     write_table(args.out, md, rows, curves, f_max=1000.0)
     return 0

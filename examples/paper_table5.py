@@ -115,9 +115,9 @@ def main(argv=None) -> int:
                 m = est.mode
                 rows.append(dict(result=path.name, case=c, balls=b, mass_ratio=mr,
                                  paper_mass_ratio=np.nan if ref is None else ref, status=status, record_s=rec_s,
-                                 averages=frf.n_averages, mode=m, f_warpdamp=est.f_peak,
+                                 averages=frf.n_averages, mode=m, f_warpdamp=np.nan if est.at_edge else est.f_peak,
                                  peak_paper=np.nan if ref is None else PAPER_TABLE5[ref][m - 1],
-                                 peak_warpdamp=est.peak))
+                                 peak_warpdamp=np.nan if est.at_edge else est.peak))
 
     def fmt(x, spec):
         return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, spec)
@@ -127,8 +127,8 @@ def main(argv=None) -> int:
           "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         md.append(f"| {r['mass_ratio']:.4f} | {fmt(r['paper_mass_ratio'], '.3f')} | {r['balls']} "
-                  f"| {r['record_s']:.1f} | {r['averages']} | {r['mode']} | {r['f_warpdamp']:.2f} "
-                  f"| {fmt(r['peak_paper'], '.1f')} | {r['peak_warpdamp']:.3g} "
+                  f"| {r['record_s']:.1f} | {r['averages']} | {r['mode']} | {fmt(r['f_warpdamp'], '.2f')} "
+                  f"| {fmt(r['peak_paper'], '.1f')} | {fmt(r['peak_warpdamp'], '.3g')} "
                   f"| {fmt(r['peak_warpdamp'] / r['peak_paper'], '.2f')} |")
     # the frequency shift, bare beam -> highest mass ratio, where both are among the results
     bare = {r["mode"]: r["f_warpdamp"] for r in rows if r["mass_ratio"] == 0.0}

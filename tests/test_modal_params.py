@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.signal import get_window
 
-from warpdamp.post.modal_params import (MIN_HALF_POWER_LINES, CoarseResolutionWarning, curve_fit, half_power,
-                                        mode_table, window_autocorrelation)
+from warpdamp.post.modal_params import (MIN_HALF_POWER_LINES, CoarseResolutionWarning, NoPeakInBandWarning,
+                                        curve_fit, half_power, mode_table, window_autocorrelation)
+from warpdamp.post.tables import mode_table_markdown
 
 
 def sdof(f, fn, zeta, p, m=1.0):
@@ -28,6 +29,25 @@ def test_half_power_of_sdof_mobility_is_exact():
     # closed-form half-power frequencies of the mobility: wn (sqrt(1 + zeta^2) -+ zeta)
     assert f1 == pytest.approx(fn * (np.sqrt(1 + zeta**2) - zeta), rel=1e-6)
     assert f2 == pytest.approx(fn * (np.sqrt(1 + zeta**2) + zeta), rel=1e-6)
+
+
+def test_a_band_holding_only_a_neighbours_skirt_reads_no_mode():
+    """Two modes, 100 and 600 Hz; the band 150-450 Hz holds neither: the accelerance falls from the 100 Hz mode's
+    skirt to an antiresonance and rises on the 600 Hz mode's, so its largest |H| lies on the band's edge. That row
+    is flagged, with no damping and no fit (no frequency a mode table could take for a mode), and warned of; the
+    modes' own bands read them."""
+    f = np.arange(0.0, 1000.0, 0.25)
+    H = sdof(f, 100.0, 0.02, 2) + sdof(f, 600.0, 0.02, 2)
+    assert np.argmax(np.abs(H[(f >= 150.0) & (f <= 450.0)])) in (0, np.sum((f >= 150.0) & (f <= 450.0)) - 1)
+    with pytest.warns(NoPeakInBandWarning, match="mode 2: no resonance peak inside its band 150-450 Hz"):
+        rows = mode_table(f, H, [(60.0, 140.0), (150.0, 450.0), (500.0, 700.0)])
+    assert [r.at_edge for r in rows] == [False, True, False]
+    assert rows[1].f_peak in (150.0, 450.0)
+    assert np.isnan(rows[1].zeta_half_power) and np.isnan(rows[1].zeta_fit) and not rows[1].coarse
+    for r, fn in ((rows[0], 100.0), (rows[2], 600.0)):
+        # each within 0.2 % and 10 % of its own mode (the other mode's residual moves them a little)
+        assert r.f_peak == pytest.approx(fn, rel=2e-3) and r.zeta_half_power == pytest.approx(0.02, rel=0.1)
+    assert "no peak inside the band" in mode_table_markdown(rows).splitlines()[3]
 
 
 def test_coarse_resolution_warns_and_flags():

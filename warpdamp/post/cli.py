@@ -236,7 +236,7 @@ def _h1_cases(args, force, acc, fs, names):
 
 
 def _mode_rows(args, frf: FrfResult, response: int, bands=None):
-    from .modal_params import CoarseResolutionWarning, auto_bands, mode_table
+    from .modal_params import CoarseResolutionWarning, NoPeakInBandWarning, auto_bands, mode_table
 
     if not 0 <= response < frf.H.shape[0]:
         raise ConfigError("--reference", f"{response} is outside 0..{frf.H.shape[0] - 1}")
@@ -248,6 +248,7 @@ def _mode_rows(args, frf: FrfResult, response: int, bands=None):
         leakage = (frf.fs, int(round(frf.fs / frf.df)), frf.window)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", CoarseResolutionWarning)
+        warnings.simplefilter("always", NoPeakInBandWarning)
         rows = mode_table(frf.f, H, bands, kind=frf.kind, leakage=leakage)
     for w in caught:
         print(f"warning: {w.message}", file=sys.stderr)

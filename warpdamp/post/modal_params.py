@@ -38,6 +38,11 @@ class CoarseResolutionWarning(UserWarning):
     """The half-power band of a mode spans fewer than MIN_HALF_POWER_LINES frequency lines."""
 
 
+class NoPeakInBandWarning(UserWarning):
+    """A mode's band has no resonance peak inside it: its largest ``|H|`` lies on the band's first or last line (the
+    skirt of a mode outside the band)."""
+
+
 @dataclass
 class ModeEstimate:
     """One row of the per-mode table (paper Table 4 form)."""
@@ -62,6 +67,9 @@ class ModeEstimate:
     """lower half-power frequency [Hz]"""
     f_high: float = float("nan")
     """upper half-power frequency [Hz]"""
+    at_edge: bool = False
+    """True when the band's largest ``|H|`` lies on its first or last line: no resonance peak inside the band
+    (``f_peak`` and ``peak`` are then that edge line's, and no damping is read)"""
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -208,7 +216,9 @@ def mode_table(f, H, bands, kind: str = "accelerance", fit: bool = True, fit_hal
         fit: also run :func:`curve_fit` over ``f_peak +- fit_halfwidths`` half-power bandwidths (clipped to
             the band; at least +- 8 lines)
         leakage: passed to :func:`curve_fit`
-        warn: issue :class:`CoarseResolutionWarning` for modes spanning fewer than MIN_HALF_POWER_LINES lines
+        warn: issue :class:`CoarseResolutionWarning` for modes spanning fewer than MIN_HALF_POWER_LINES lines,
+            and :class:`NoPeakInBandWarning` for a band whose largest ``|H|`` lies on its edge (the row is then
+            flagged ``at_edge``, with no damping and no fit)
 
     Returns:
         list of :class:`ModeEstimate`
@@ -219,6 +229,15 @@ def mode_table(f, H, bands, kind: str = "accelerance", fit: bool = True, fit_hal
     rows = []
     for i, band in enumerate(bands):
         fp, peak, zeta, n_lines, f1, f2 = half_power(f, H, band)
+        lines = f[(f >= band[0]) & (f <= band[1])]
+        if fp <= lines[0] or fp >= lines[-1]:
+            if warn:
+                warnings.warn(f"mode {i + 1}: no resonance peak inside its band {band[0]:g}-{band[1]:g} Hz: the "
+                              f"largest |H| lies on the band's edge ({fp:.2f} Hz), the skirt of a mode outside it; "
+                              "no frequency or damping is read for it", NoPeakInBandWarning, stacklevel=2)
+            rows.append(ModeEstimate(mode=i + 1, f_peak=fp, peak=peak, zeta_half_power=float("nan"),
+                                     n_lines_half_power=float("nan"), at_edge=True))
+            continue
         coarse = bool(not np.isfinite(n_lines) or n_lines < MIN_HALF_POWER_LINES)
         if coarse and warn:
             warnings.warn(f"mode {i + 1} at {fp:.2f} Hz: the half-power band spans {n_lines:.1f} lines "

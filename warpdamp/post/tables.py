@@ -78,6 +78,8 @@ def mode_table_markdown(rows, units: str = "g/N", title: str | None = None) -> s
     out.append("|---:|---:|---:|---:|---:|---:|---:|:---|")
     for r in rows:
         notes = [f"< {MIN_HALF_POWER_LINES} lines: coarse"] if r.coarse else []
+        if r.at_edge:
+            notes.append("no peak inside the band: its largest |H| lies on the band's edge")
         ratio = half_power_fit_ratio(r)
         if ratio > FIT_DISAGREEMENT:
             notes.append(f"half-power and fit differ {ratio:.1f}x: noisy top or shoulder, read with care")
