@@ -449,16 +449,20 @@ print('run 0.5 s', s['coupling'], 'closure', s['energy_closure'], 'record wall',
   esac
   case $what in
   paper40)
-    # the paper's test on the card: a 40 s random-vibration record of the 93 % case (28 balls in each of 80 cells,
-    # 10 N RMS, STEPS steps per beam update), then its H1 FRFs (4 s Hann blocks, 50 % overlap) and mode table; the
-    # result file stays on the card, its acquisition, FRF file, table and plot come back (~8 min)
+    # the paper's test on the card: a 40 s random-vibration record of the 93 % case as examples/results/README.md
+    # compares it with Table 4 (examples/results/cpu_28balls.toml: the beam updated to the bare-beam test, 28 balls
+    # in each of 80 cells, 10 N RMS; DUR s of record after its DISCARD s (1 s), STEPS steps per beam update), then its
+    # H1 FRFs (4 s Hann blocks, 50 % overlap) and mode table; the result file stays on the card, its acquisition,
+    # FRF file, table and plot come back (~8 min)
     rm -f /tmp/paper40.h5
     timeout ${T:-560} python3 -c "
 import warpdamp
-run = {'device': '${DEV:-cuda:0}', 'duration': ${DUR:-40.0}, 'coupling': 'subcycle', 'subcycle_steps': ${STEPS:-10}}
+over = {'run': {'device': '${DEV:-cuda:0}', 'duration': ${DISCARD:-1.0} + ${DUR:-40.0}, 'subcycle_steps': ${STEPS:-10}},
+        'output': {'discard_time': ${DISCARD:-1.0}, 'snapshots': []}}
 if '${SETTLE:-}':
-    run['settle_time'] = float('${SETTLE:-0}')
-r = warpdamp.run({'particles': {'per_cell': 28}, 'run': run}, '/tmp/paper40.h5', progress=False, overwrite=True)
+    over['run']['settle_time'] = float('${SETTLE:-0}')
+cfg = warpdamp.load_config('$repo/examples/results/cpu_28balls.toml', over)
+r = warpdamp.run(cfg, '/tmp/paper40.h5', progress=False, overwrite=True)
 s = r.summary
 print('paper40', s['coupling'], 'closure', s['energy_closure'], 'record wall', round(s['record_wall_s'], 1),
       's, wall s per simulated s', round(s['wall_s_per_simulated_s'], 3), 'settle wall', round(s['settle_wall_s'], 1))
