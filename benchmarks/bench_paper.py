@@ -134,6 +134,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         ck = solver.clock.numpy()[: model.n_cells].astype(np.float64) / steps
         out["phase_cycles_per_step"] = dict(zip(CLOCK_PHASES, ck.mean(axis=0).tolist()))
         out["phase_cycles_per_step_worst_cell"] = dict(zip(CLOCK_PHASES, ck.max(axis=0).tolist()))
+        # the gap between launches is least for the block that finishes last: its least is the launch boundary
+        out["phase_cycles_per_step_least_cell"] = dict(zip(CLOCK_PHASES, ck.min(axis=0).tolist()))
     return out
 
 
@@ -311,9 +313,14 @@ def _report(a, r):
     if a.trace:
         print(kernel_summary(a.trace, r["steps"]))
     if "phase_cycles_per_step" in r:
+        ph = {k: v for k, v in r["phase_cycles_per_step"].items() if k != "gap [ns]"}
         print("  particle kernel cycles per step: " + ", ".join(
-            f"{k} {v:.0f} (worst cell {r['phase_cycles_per_step_worst_cell'][k]:.0f})"
-            for k, v in r["phase_cycles_per_step"].items()))
+            f"{k} {v:.0f} (worst cell {r['phase_cycles_per_step_worst_cell'][k]:.0f})" for k, v in ph.items()))
+        if "gap [ns]" in r["phase_cycles_per_step"]:
+            print(f"  a block's exit to its next launch's entry, ns per step: mean over the cells "
+                  f"{r['phase_cycles_per_step']['gap [ns]']:.0f}, least "
+                  f"{r['phase_cycles_per_step_least_cell']['gap [ns]']:.0f}, most "
+                  f"{r['phase_cycles_per_step_worst_cell']['gap [ns]']:.0f}")
     sys.stdout.flush()
     if a.json:
         with open(a.json, "a") as f:

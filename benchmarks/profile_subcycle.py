@@ -179,7 +179,7 @@ def main(argv=None):
             rows.append({"state": "", "variant": "empty kernel", "us_per_launch": wall / a.launches * 1e6})
         # the phase clocks: thread 0's cycles per phase of each block (the profiling build of the kernel)
         if dev.is_cuda:
-            from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES
+            from warpdamp.kernels.subcycle import CLOCK_PHASES
 
             s = SolverSubcycle(model, 10, lanes=a.lanes, phase_clocks=True)
             s.modal_qdd.assign(qdd)
@@ -190,14 +190,17 @@ def main(argv=None):
             wall = _timed(dev, lambda: s._particles(state, 10), a.launches)
             ck = s.clock.numpy()[: model.n_cells].astype(np.float64) / a.launches  # cycles per launch per cell
             mean, worst = ck.mean(axis=0), ck.max(axis=0)
-            ghz = mean[CLOCK_COLUMNS - 1] / (wall / a.launches) * 1e-9  # cycles of the block over the launch's wall
+            total = CLOCK_PHASES.index("total")
+            ghz = mean[total] / (wall / a.launches) * 1e-9  # cycles of the block over the launch's wall
             names = CLOCK_PHASES
-            per = (1, 1, 40, 40, 1, 1, 1)  # per launch, or per stage (10 steps x 4 stages)
+            # per launch, or per stage (10 steps x 4 stages); the gap in ns per launch
+            per = tuple(40 if n.startswith("stage") else 1 for n in names)
             print(f"{name:9s} phase clocks (10 steps per launch; {wall / a.launches * 1e6:.2f} us per launch; "
                   f"block clock over launch wall {ghz:.3f} GHz):", flush=True)
             for j, label in enumerate(names):
-                unit = "per stage" if per[j] > 1 else "per launch"
-                print(f"    {label:20s} {mean[j] / per[j]:10.0f} cycles {unit} (worst cell {worst[j] / per[j]:.0f})",
+                unit = ("per stage" if per[j] > 1 else "per launch") if label != "gap [ns]" else "ns per launch"
+                unit = unit if label == "gap [ns]" else "cycles " + unit
+                print(f"    {label:20s} {mean[j] / per[j]:10.0f} {unit} (worst cell {worst[j] / per[j]:.0f})",
                       flush=True)
             rows.append({"state": name, "variant": "phase clocks", "us_per_launch": wall / a.launches * 1e6,
                          "ghz_block_over_wall": ghz, **{f"cycles_{label}": float(mean[j]) for j, label in enumerate(names)},

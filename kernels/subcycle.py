@@ -259,14 +259,37 @@ def _clock() -> wp.int64:
     ...
 
 
-#: columns of the phase clocks (``phase_clocks`` builds): cycles of thread 0 of the block from its start to the
-#: loaded cell, in contact-list rebuilds, in the item evaluations of the stages, in the particle sums and
-#: advances of the stages, in the write-back, reduction and the case's counter, in the close (the case's sample row
-#: and modal update, by the block that finished its case last, then every block's fence and count of the launch's
-#: finished blocks), and in all (the owner layout's stages are one phase, counted as "stage items"; its "stage
-#: sums" stay 0)
-CLOCK_PHASES = ("load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total")
-CLOCK_COLUMNS = len(CLOCK_PHASES)
+_GLOBALTIMER = """
+#if defined(__CUDA_ARCH__)
+unsigned long long t;
+asm volatile("mov.u64 %0, %%globaltimer;" : "=l"(t));
+return (long long)t;
+#else
+return 0;
+#endif
+"""
+
+
+@wp.func_native(_GLOBALTIMER)
+def _globaltimer() -> wp.int64:
+    """The device's global nanosecond timer on CUDA (0 on the CPU): for the phase clocks' gap between launches."""
+    ...
+
+
+#: columns of the phase clocks (``phase_clocks`` builds), summed over a cell block's launches: cycles of thread 0 of
+#: the block from its entry to the interval's predictor done ("start": the cell's index, its case's constants, the
+#: predictor's loads and block reduction), to the loaded cell, in contact-list rebuilds, in the item evaluations of
+#: the stages, in the particle sums and advances of the stages, in the write-back, reduction and the case's counter,
+#: in the close (the case's sample row and modal update, by the block that finished its case last, then every
+#: block's fence and count of the launch's finished blocks), and in all; then "gap [ns]", nanoseconds of the
+#: device's global timer from the block's exit in one launch to its entry in the next (the wait for the launch's
+#: other blocks, the launch's end, the next launch's start). The owner layout's stages are one phase, counted as
+#: "stage items"; its "stage sums" stay 0. On the CPU every column stays 0.
+CLOCK_PHASES = ("start", "load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total",
+                "gap [ns]")
+#: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
+#: gap's bookkeeping)
+CLOCK_COLUMNS = len(CLOCK_PHASES) + 1
 
 
 @wp.func
@@ -942,6 +965,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ``record_sample``'s) before the case's modal update.
             """
             c, local = wp.tid()
+            t_entry = wp.int64(0)
+            g_entry = wp.int64(0)
+            if wp.static(clocks):
+                t_entry = _clock()
+                g_entry = _globaltimer()
             if wp.static(thread_slot > 0):  # another CPU thread's copy: a module (and static buffers) of its own
                 _thread_slot = wp.static(int(thread_slot))
             ln = lanes
@@ -1475,14 +1503,19 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 t_now = _clock()
                 ck4 = ck4 + (t_now - t_last)
                 t_last = t_now
-                if local == 0:
-                    clock_out[c, 0] = clock_out[c, 0] + ck0
-                    clock_out[c, 1] = clock_out[c, 1] + ck1
-                    clock_out[c, 2] = clock_out[c, 2] + ck2
-                    clock_out[c, 3] = clock_out[c, 3] + ck3
-                    clock_out[c, 4] = clock_out[c, 4] + ck4
-                    clock_out[c, 5] = clock_out[c, 5] + ck5
-                    clock_out[c, 6] = clock_out[c, 6] + (t_last - t_start)
+                if local == 0 and c < n_cells:  # the cell blocks' rows (a close's case blocks have none)
+                    clock_out[c, 0] = clock_out[c, 0] + (t_start - t_entry)
+                    clock_out[c, 1] = clock_out[c, 1] + ck0
+                    clock_out[c, 2] = clock_out[c, 2] + ck1
+                    clock_out[c, 3] = clock_out[c, 3] + ck2
+                    clock_out[c, 4] = clock_out[c, 4] + ck3
+                    clock_out[c, 5] = clock_out[c, 5] + ck4
+                    clock_out[c, 6] = clock_out[c, 6] + ck5
+                    clock_out[c, 7] = clock_out[c, 7] + (t_last - t_entry)
+                    g_prev = clock_out[c, 9]
+                    if g_prev > wp.int64(0):
+                        clock_out[c, 8] = clock_out[c, 8] + (g_entry - g_prev)
+                    clock_out[c, 9] = _globaltimer()
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})

@@ -292,7 +292,9 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     kernel.module.options["block_dim"] = max_threads
     try:
         wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path), use_ptx=False)
-    except Exception as exc:  # a Warp build without NVRTC
+    except Exception as exc:  # a Warp build without NVRTC (a build that fails is a failure)
+        if "build failed" in str(exc):
+            raise
         pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
     finally:
         kernel.module.options["block_dim"] = saved
@@ -570,3 +572,41 @@ def test_a_dropped_state_cannot_hand_its_prepared_predictor_to_a_new_one(device)
     SolverSubcycle(model, n_sub=10).step(c, 50)
     for name in ("modal_q", "modal_qd", "particle_q", "energy"):
         assert np.array_equal(getattr(b, name).numpy(), getattr(c, name).numpy()), name
+
+
+def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(device, tmp_path):
+    """The profiling build (``phase_clocks``: thread 0's cycles per phase, the global timer's gap between launches)
+    changes no value of the run: bitwise the same particle, modal and ledger state on the CPU (where its clocks read
+    0 and its table stays zero), within the lanes' round-off on CUDA (where the start, total and gap columns count
+    up and the gap's bookkeeping holds the last exit). Its CUDA build compiles for sm_90 with NVRTC here."""
+    import warp as wp
+
+    from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES, subcycle_particles_kernel
+
+    model, st = _settled(device=device)
+    a, b = model.copy_state(st), model.copy_state(st)
+    SolverSubcycle(model, n_sub=5).step(a, 200)
+    clocked = SolverSubcycle(model, n_sub=5, phase_clocks=True)
+    clocked.step(b, 200)
+    _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy"), device)
+    ck = clocked.clock.numpy()
+    assert ck.shape == (model.n_cells, CLOCK_COLUMNS) and len(CLOCK_PHASES) == CLOCK_COLUMNS - 1
+    if device == "cpu":
+        assert not ck.any()
+    else:
+        total, gap = CLOCK_PHASES.index("total"), CLOCK_PHASES.index("gap [ns]")
+        assert np.all(ck[:, total] > ck[:, CLOCK_PHASES.index("start")]) and np.all(ck[:, gap] > 0)
+        assert np.all(ck[:, -1] > 0)
+    # the build a CUDA run of one case takes (8 lanes, 224 threads)
+    kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
+    saved = kernel.module.options.get("block_dim")
+    kernel.module.options["block_dim"] = 224
+    try:
+        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path), use_ptx=False)
+    except Exception as exc:  # a Warp build without NVRTC (a build that fails is a failure)
+        if "build failed" in str(exc):
+            raise
+        pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
+    finally:
+        kernel.module.options["block_dim"] = saved
+    assert len(list(tmp_path.glob("*.cubin"))) == 1
