@@ -198,8 +198,7 @@ def main(argv=None):
             print(f"{name:9s} phase clocks (10 steps per launch; {wall / a.launches * 1e6:.2f} us per launch; "
                   f"block clock over launch wall {ghz:.3f} GHz):", flush=True)
             for j, label in enumerate(names):
-                unit = ("per stage" if per[j] > 1 else "per launch") if label != "gap [ns]" else "ns per launch"
-                unit = unit if label == "gap [ns]" else "cycles " + unit
+                unit = "ns per launch" if label == "gap [ns]" else f"cycles per {'stage' if per[j] > 1 else 'launch'}"
                 print(f"    {label:20s} {mean[j] / per[j]:10.0f} {unit} (worst cell {worst[j] / per[j]:.0f})",
                       flush=True)
             rows.append({"state": name, "variant": "phase clocks", "us_per_launch": wall / a.launches * 1e6,

@@ -8,7 +8,7 @@ from scipy.signal import get_window
 
 from warpdamp.post.modal_params import (MIN_HALF_POWER_LINES, CoarseResolutionWarning, NoPeakInBandWarning,
                                         curve_fit, half_power, mode_table, window_autocorrelation)
-from warpdamp.post.tables import mode_table_markdown
+from warpdamp.post.tables import compare_modes, mode_table_markdown
 
 
 def sdof(f, fn, zeta, p, m=1.0):
@@ -48,6 +48,8 @@ def test_a_band_holding_only_a_neighbours_skirt_reads_no_mode():
         # each within 0.2 % and 10 % of its own mode (the other mode's residual moves them a little)
         assert r.f_peak == pytest.approx(fn, rel=2e-3) and r.zeta_half_power == pytest.approx(0.02, rel=0.1)
     assert "no peak inside the band" in mode_table_markdown(rows).splitlines()[3]
+    cmp = compare_modes(rows, rows)  # nor does a comparison take the edge line for a mode
+    assert np.isnan(cmp[1].f_test) and np.isnan(cmp[1].peak_comp) and cmp[0].f_test == rows[0].f_peak
 
 
 def test_coarse_resolution_warns_and_flags():

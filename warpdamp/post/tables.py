@@ -109,10 +109,16 @@ def compare_modes(test_rows, comp_rows) -> list:
     """Pair test and computed rows mode by mode (same band order). Returns list of :class:`ModeComparison`."""
     if len(test_rows) != len(comp_rows):
         raise ValueError("compare_modes: test and computed tables have different mode counts")
-    return [ModeComparison(mode=t.mode, f_test=t.f_peak, f_comp=c.f_peak, zeta_test=t.zeta_half_power,
-                           zeta_comp=c.zeta_half_power, peak_test=t.peak, peak_comp=c.peak,
-                           zeta_fit_test=t.zeta_fit, zeta_fit_comp=c.zeta_fit)
-            for t, c in zip(test_rows, comp_rows)]
+    def read(r):  # a band with no peak inside it reads no frequency and no peak
+        return (float("nan"), float("nan")) if r.at_edge else (r.f_peak, r.peak)
+
+    out = []
+    for t, c in zip(test_rows, comp_rows):
+        (ft, pt), (fc, pc) = read(t), read(c)
+        out.append(ModeComparison(mode=t.mode, f_test=ft, f_comp=fc, zeta_test=t.zeta_half_power,
+                                  zeta_comp=c.zeta_half_power, peak_test=pt, peak_comp=pc,
+                                  zeta_fit_test=t.zeta_fit, zeta_fit_comp=c.zeta_fit))
+    return out
 
 
 def comparison_markdown(cmp, units: str = "g/N", title: str | None = None) -> str:
