@@ -4,7 +4,7 @@ rebuild; prints their mean and largest counts against the kernel's capacity.
 
     python benchmarks/contact_items.py --balls 28 --settle 0.02
     python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2,0.25,0.5
-    python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2 --lanes 8:224,2:64
+    python benchmarks/contact_items.py --balls 28 --settle 0.02 --skins 0.1,0.2 --lanes 8:224,2:64 [--once]
 
 With ``--lanes L:T`` (threads per particle : block threads) it also prints the owner layout's candidate-loop trips
 per warp at a stage: particle ``p`` of a cell is served by group ``p % (T / L)``, its ``L`` lanes taking every
@@ -54,9 +54,11 @@ def count_items(balls: int, settle: float, device: str = "cpu", seed: int = 1):
     return np.asarray(pairs), np.asarray(planes)
 
 
-def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu", seed: int = 1):
+def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu", seed: int = 1,
+                            once: bool = False):
     """The owner layout's list length of every particle of the settled fill (cell mates and planes within the skin),
-    for each skin [in radii of the smallest ball]: {skin: array (n_particles,)}."""
+    for each skin [in radii of the smallest ball]: {skin: array (n_particles,)}. With ``once``, a pair of mates is
+    counted for its lower particle only (each pair evaluated once, as the serial CPU kernel does)."""
     q, h = _settled_fill(balls, settle, device, seed)
     shape, radius = h["shape"], h["particle_radius"]
     out = {}
@@ -67,8 +69,9 @@ def candidates_per_particle(balls: int, settle: float, skins, device: str = "cpu
             x, r = q[s:s + n], radius[s:s + n]
             d = np.linalg.norm(x[:, None] - x[None], axis=2)
             np.fill_diagonal(d, np.inf)
+            near = d < r[:, None] + r[None] + skin
             gap = shape.offsets[None, :] - x @ shape.normals.T
-            counts.append(np.sum(d < r[:, None] + r[None] + skin, 1) + np.sum(gap < r[:, None] + skin, 1))
+            counts.append(np.sum(np.triu(near, 1) if once else near, 1) + np.sum(gap < r[:, None] + skin, 1))
         out[frac] = np.concatenate(counts)
     return out
 
@@ -102,13 +105,16 @@ def main(argv=None):
                    "candidates (the owner layout's list length) at each, against the 8 lanes of a group")
     p.add_argument("--lanes", help="with --skins: comma-separated LANES:THREADS (e.g. 8:224,2:64): also print the "
                    "owner layout's candidate-loop trips per warp at a stage for each")
+    p.add_argument("--once", action="store_true", help="with --skins: count each pair of mates for its lower "
+                   "particle only (each pair evaluated once)")
     a = p.parse_args(argv)
     layouts = []
     for item in (a.lanes.split(",") if a.lanes else []):
         lanes, _, threads = item.partition(":")
         layouts.append((int(lanes), int(threads or 32 * max(1, -(-a.balls * int(lanes) // 32)))))
     if a.skins:
-        got = candidates_per_particle(a.balls, a.settle, [float(x) for x in a.skins.split(",")], a.device, a.seed)
+        got = candidates_per_particle(a.balls, a.settle, [float(x) for x in a.skins.split(",")], a.device, a.seed,
+                                      once=a.once)
         for frac, c in got.items():
             print(f"skin {frac:g} r: candidates per particle mean {c.mean():.2f}, most {c.max()}, above 8 "
                   f"{np.mean(c > 8):.1%} ({len(c)} particles)")

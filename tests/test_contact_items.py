@@ -31,3 +31,19 @@ def test_a_group_serving_two_particles_runs_their_loops_in_turn():
 def test_bad_layouts_are_refused(lanes, threads):
     with pytest.raises(ValueError, match="lanes must be a power of two"):
         ci.warp_trips(np.ones((1, 4), dtype=int), lanes, threads)
+
+
+def test_pairs_once_count_each_pair_for_its_lower_particle(monkeypatch):
+    """Three balls of radius 1 in a row, 2.05 apart (neighbours within a skin of 0.1 radii, the ends not), under one
+    plane 1.05 above their centres' height: each particle's list holds its neighbours and the plane; counted once,
+    a pair belongs to its lower particle only."""
+    from types import SimpleNamespace
+
+    q = np.array([[0.0, 0.0, 0.0], [2.05, 0.0, 0.0], [4.1, 0.0, 0.0]])
+    host = {"shape": SimpleNamespace(normals=np.array([[0.0, 0.0, 1.0]]), offsets=np.array([1.05])),
+            "particle_radius": np.ones(3), "cell_particle_start": [0], "cell_particle_count": [3]}
+    monkeypatch.setattr(ci, "_settled_fill", lambda *a: (q, host))
+    assert ci.candidates_per_particle(3, 0.0, [0.1])[0.1].tolist() == [2, 3, 2]
+    assert ci.candidates_per_particle(3, 0.0, [0.1], once=True)[0.1].tolist() == [2, 2, 1]
+    # within a skin of r/100 neither the pairs (0.05 apart) nor the plane (0.05 beyond contact) are candidates
+    assert ci.candidates_per_particle(3, 0.0, [0.01], once=True)[0.01].tolist() == [0, 0, 0]
