@@ -92,7 +92,9 @@ for what in "${@:-all}"; do
   case $what in
   ownerclocks)
     # the phase clocks of the owner layout alone (the default kernel), one case and a 16-case batch, on the driven
-    # bed of a record: where a launch's ~21 us of fixed cost goes (load, rebuilds, write-back and close)
+    # bed of a record: where a launch's ~21 us of fixed cost goes (the blocks' start, load, rebuilds, write-back and
+    # close, and the gap from a block's exit to its next launch's entry: ~15.5 us lay outside the clocked phases on
+    # 2026-12-23, before the start and the gap were clocked)
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1:owner,2:float64:16:owner
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
