@@ -1,6 +1,8 @@
 """The subcycled coupling against the per-stage RK4 reference, and its FOH modal propagator against
 the analytic free and forced response of a mode."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -271,6 +273,24 @@ def _static_shared_bytes(cubin: bytes) -> int:
     return total
 
 
+def _sm90_cubins(kernel, block_dim: int, folder):
+    """The cubins of ``kernel``'s module built for sm_90 by NVRTC here (no GPU needed) at blocks of ``block_dim``
+    threads, in ``folder``; skips where this Warp build has no CUDA compiler (a build that fails is a failure)."""
+    import warp as wp
+
+    saved = kernel.module.options.get("block_dim")
+    kernel.module.options["block_dim"] = block_dim
+    try:
+        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(folder), use_ptx=False)
+    except Exception as exc:
+        if "build failed" in str(exc):
+            raise
+        pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
+    finally:
+        kernel.module.options["block_dim"] = saved
+    return list(Path(folder).glob("*.cubin"))
+
+
 @pytest.mark.parametrize("max_threads,min_blocks,precision,layout",
                          [(32, 1, "float64", "items"), (128, 4, "float64", "items"), (256, 1, "float64", "items"),
                           (512, 1, "float64", "items"), (512, 1, "float32", "items"), (128, 4, "float64", "owner"),
@@ -283,22 +303,10 @@ def test_subcycled_kernel_fits_the_static_shared_memory_limit(tmp_path, max_thre
     double of ``STRIDE`` per particle costs 384 B). The owner layout never touches the item results, whose buffer is
     its own, so it must hold under 24 KiB (about 20.3 kB: ten blocks to an H100 SM's 228 KiB, a 16-case batch of
     1280 cells in one wave), the item layout over 40 kB."""
-    import warp as wp
-
     from warpdamp.kernels.subcycle import subcycle_particles_kernel
 
     kernel = subcycle_particles_kernel(max_threads, min_blocks, precision, layout=layout)
-    saved = kernel.module.options.get("block_dim")
-    kernel.module.options["block_dim"] = max_threads
-    try:
-        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path), use_ptx=False)
-    except Exception as exc:  # a Warp build without NVRTC (a build that fails is a failure)
-        if "build failed" in str(exc):
-            raise
-        pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
-    finally:
-        kernel.module.options["block_dim"] = saved
-    cubins = list(tmp_path.glob("*.cubin"))
+    cubins = _sm90_cubins(kernel, max_threads, tmp_path)
     assert len(cubins) == 1
     shared = _static_shared_bytes(cubins[0].read_bytes())
     assert 15_000 < shared <= 48 * 1024
@@ -579,8 +587,6 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
     changes no value of the run: bitwise the same particle, modal and ledger state on the CPU (where its clocks read
     0 and its table stays zero), within the lanes' round-off on CUDA (where the start, total and gap columns count
     up and the gap's bookkeeping holds the last exit). Its CUDA build compiles for sm_90 with NVRTC here."""
-    import warp as wp
-
     from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES, subcycle_particles_kernel
 
     model, st = _settled(device=device)
@@ -599,14 +605,4 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         assert np.all(ck[:, -1] > 0)
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
-    saved = kernel.module.options.get("block_dim")
-    kernel.module.options["block_dim"] = 224
-    try:
-        wp.compile_aot_module(kernel.module, arch=90, module_dir=str(tmp_path), use_ptx=False)
-    except Exception as exc:  # a Warp build without NVRTC (a build that fails is a failure)
-        if "build failed" in str(exc):
-            raise
-        pytest.skip(f"no CUDA compiler in this Warp build: {exc}")
-    finally:
-        kernel.module.options["block_dim"] = saved
-    assert len(list(tmp_path.glob("*.cubin"))) == 1
+    assert len(_sm90_cubins(kernel, 224, tmp_path)) == 1
