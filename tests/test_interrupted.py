@@ -108,6 +108,33 @@ def test_sigterm_handler_is_restored():
     assert signal.getsignal(signal.SIGTERM) == before
 
 
+def test_a_sigterm_whose_exception_was_lost_still_stops_the_run(device, tmp_path):
+    """A SIGTERM whose ``KeyboardInterrupt`` is dropped where it was raised (as C code that clears a pending error
+    does: seen once in CI, a part of ``warpdamp run --workers`` that ran on to 'complete' after its SIGTERM) still
+    stops the run at its next step launch, with its status; the stop ends with the command that asked for it."""
+    import signal
+
+    from warpdamp.recorder import STOP
+    from warpdamp.run_cli import _sigterm_as_interrupt
+
+    out = tmp_path / "lost.h5"
+    with _sigterm_as_interrupt():
+        try:
+            signal.getsignal(signal.SIGTERM)(signal.SIGTERM, None)  # what a SIGTERM does inside the run
+        except KeyboardInterrupt:
+            pass  # ... and its exception lost
+        with pytest.raises(KeyboardInterrupt, match="SIGTERM"):
+            warpdamp.run(warpdamp.load_config({**CFG, "run": {**CFG["run"], "device": device}}), str(out),
+                         progress=False)
+    with h5py.File(out) as f:
+        assert f.attrs["status"].startswith("interrupted: SIGTERM")
+    assert STOP["signal"] is None
+    warpdamp.run(warpdamp.load_config({**CFG, "run": {**CFG["run"], "device": device}}), str(out), progress=False,
+                 overwrite=True)  # a later run is not stopped by it
+    with h5py.File(out) as f:
+        assert f.attrs["status"] == "complete"
+
+
 def test_a_second_stop_waits_for_the_file_to_close(device, tmp_path, capsys):
     """A Ctrl-C that comes while an interrupted run closes its file (a user pressing it again) does not cut the
     closing short: it is answered on stderr, the file is closed with its status and acquisition, and the stop

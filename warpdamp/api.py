@@ -13,6 +13,7 @@ import numpy as np
 from .beam.builder import mesh_warning
 from .config import Config, load_config
 from .errors import ConfigError, WarpdampError
+from .recorder import raise_if_stopped
 
 
 @dataclass
@@ -236,6 +237,7 @@ def settle(model, state, solver, duration: float, restitution: float = 0.3, prog
     chunk = max(1, min(n_steps // 20, SETTLE_CHUNK_STEPS))
     done = 0
     while done < n_steps:
+        raise_if_stopped()
         k = min(chunk, n_steps - done)
         if fast is not None:
             fast.advance_particles_at_rest(state, k)
@@ -787,6 +789,7 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float, r
         bar.update(settle_offset + k_end * every * model.dt, phase="record")
 
     while k < n_samples:
+        raise_if_stopped()
         # blocks of up to `chunk` samples (one CUDA graph each), ending at the snapshot times
         n = min(chunk, n_samples - k, min((r for r in snap_rows if r > k), default=n_samples) - k)
         buf = bufs[0] if pending is None or pending[0] is bufs[1] else bufs[1]

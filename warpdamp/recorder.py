@@ -171,6 +171,19 @@ def _describe_result(path) -> str:
         return "not a warpdamp result"
 
 
+#: a stop asked for by a signal (``"SIGTERM"``), sticky until the command that set it ends: the SIGTERM handler of
+#: the CLI raises ``KeyboardInterrupt`` where Python code runs, and marks it here too, so that a stop whose exception
+#: a library's C code cleared (a pending error dropped between two calls) is still seen at the next step launch of
+#: the settle or the record (:func:`raise_if_stopped`)
+STOP = {"signal": None}
+
+
+def raise_if_stopped():
+    """Raise ``KeyboardInterrupt`` for a stop already asked for by a signal (see ``STOP``)."""
+    if STOP["signal"] is not None:
+        raise KeyboardInterrupt(STOP["signal"])
+
+
 @contextlib.contextmanager
 def stops_deferred(what: str = "closing the result file with what was recorded; stopping once it is closed"):
     """Ctrl-C and SIGTERM held off while the result file is closed (or a checkpoint written): each is answered

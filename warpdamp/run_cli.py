@@ -39,7 +39,10 @@ def _sigterm_as_interrupt():
     """SIGTERM (a batch scheduler's time limit, ``kill``) stops the run as Ctrl-C does, so that the result
     file is closed with its status and the acquisition of what was recorded, instead of left half-written."""
 
+    from .recorder import STOP
+
     def stop(signum, frame):
+        STOP["signal"] = "SIGTERM"  # sticky: seen at the next step launch should this exception be lost
         raise KeyboardInterrupt("SIGTERM")
 
     try:
@@ -47,10 +50,12 @@ def _sigterm_as_interrupt():
     except ValueError:  # not the main thread: leave the signal alone
         yield
         return
+    STOP["signal"] = None
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, previous)
+        STOP["signal"] = None
 
 
 def _case_list(text: str) -> list[int]:
