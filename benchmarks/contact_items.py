@@ -122,7 +122,7 @@ def main(argv=None):
                 t = warp_trips(c.reshape(-1, a.balls), lanes, threads)
                 busy = t[t > 0]
                 print(f"  {lanes} lanes, {threads} threads: loop trips per warp mean {busy.mean():.2f}, most "
-                      f"{busy.max()}; lanes busy {c.sum() / (lanes * 32 / lanes * busy.sum()):.0%} of the loop's")
+                      f"{busy.max()}; lanes busy {c.sum() / (32 * busy.sum()):.0%} of the loop's")
         return 0
     pairs, planes = count_items(a.balls, a.settle, a.device, a.seed)
     items = pairs + planes
