@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -99,6 +99,20 @@ for what in "${@:-all}"; do
       --variants 8:float64:1:owner,2:float64:16:owner
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
       --variants 8:float64:1:owner ;;
+  esac
+  case $what in
+  lanes)
+    # one case in the owner layout at 8, 16 and 4 threads per particle, alternating (16 lanes: 448 threads, one
+    # trip of the candidate loop for most particles against two at 8, and a register cap of 65536 / 448 per thread)
+    for i in 1 2; do
+      onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
+    done ;;
+  esac
+  case $what in
+  clockstest)
+    # the CUDA branch of the phase clocks' test (the start and the gap columns read on a card)
+    timeout 120 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
+      "$repo/tests/test_subcycle.py" -k phase_clocks 2>&1 | tail -6 | tee "$OUT/pytest_cuda_clocks.txt" ;;
   esac
   case $what in
   clocks)
