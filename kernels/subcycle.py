@@ -339,6 +339,50 @@ def _sh_set_vec(idx: wp.int32, v: wp.vec3d):
     _shared_f64(idx + 2, v[2], 1)
 
 
+#: doubles of the cell-motion table: two steps (alternating) of 4 RK stages of (w, w_d, theta_d, cos theta,
+#: sin theta)
+_KIN_ROW = wp.constant(5)
+_SHARED_KIN = _shared_buffer("double", 2 * 4 * 5)
+
+
+@wp.func_native(_SHARED_KIN)
+def _shared_kin(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
+    """The block's table of the cell's motion at the RK stages of this step and the next (as :func:`_shared_f64`,
+    its own buffer; see :func:`_put_cell_motion`)."""
+    ...
+
+
+@wp.func
+def _put_cell_motion(step: wp.int32, s: wp.int32, dt: wp.float64, cw: wp.float64, cwd: wp.float64,
+                     cwdd: wp.float64, cth: wp.float64, cthd: wp.float64, cthdd: wp.float64, cth_c: wp.float64,
+                     cth_s: wp.float64):
+    """The cell's heave ``w`` [m], heave rate [m/s], tilt rate [rad/s] and the cos and sin of its tilt at RK stage
+    ``s`` of step ``step`` of the interval (the predictor's Taylor polynomials at ``tau = (step + c_s) dt``) into row
+    ``(step % 2, s)`` of the block's table: made by one thread a stage, one step ahead, instead of by every thread at
+    every stage."""
+    half = wp.float64(0.5)
+    tau = (wp.float64(step) + stage_c(s)) * dt
+    # the cell's rotation (an FP64 cos and sin cost about as much as a contact; the angle sum costs a few
+    # multiply-adds)
+    cs, sn = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau) * tau)
+    base = ((step % 2) * 4 + s) * _KIN_ROW
+    _shared_kin(base, cw + (cwd + half * cwdd * tau) * tau, 1)
+    _shared_kin(base + 1, cwd + cwdd * tau, 1)
+    _shared_kin(base + 2, cthd + cthdd * tau, 1)
+    _shared_kin(base + 3, cs, 1)
+    _shared_kin(base + 4, sn, 1)
+
+
+@wp.func
+def _cell_motion(step: wp.int32, s: wp.int32):
+    """Row ``(step % 2, s)`` of the block's table of the cell's motion (:func:`_put_cell_motion`): ``(w, w_d,
+    theta_d, cos theta, sin theta)``."""
+    base = ((step % 2) * 4 + s) * _KIN_ROW
+    zero = wp.float64(0.0)
+    return (_shared_kin(base, zero, 0), _shared_kin(base + 1, zero, 0), _shared_kin(base + 2, zero, 0),
+            _shared_kin(base + 3, zero, 0), _shared_kin(base + 4, zero, 0))
+
+
 @wp.func
 def _rx_vec(idx: wp.int32):
     return wp.vec3d(_shared_rx(idx, wp.float64(0.0), 0), _shared_rx(idx + 1, wp.float64(0.0), 0),
@@ -1104,6 +1148,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             # the tilt at the interval start (its cos and sin at every stage follow by the angle sum)
             cth_c = wp.cos(cth)
             cth_s = wp.sin(cth)
+            # the cell's motion at the stages of the first step
+            for s_row in range(local, 4, wp.block_dim()):
+                _put_cell_motion(0, s_row, dt, cw, cwd, cwdd, cth, cthd, cthdd, cth_c, cth_s)
             block_sync()
             # a cell of particles of one radius and mass (bitwise) takes its contact laws' constants from here: the
             # values each contact's own radii and masses give
@@ -1146,10 +1193,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 # (particle-major, candidates ascending), then all wall items, so that warps evaluating
                 # items mostly run one contact law (the sample's evaluation built those of step 0)
                 if step % list_steps == 0 and (pre == 0 or pass_i != 1):
-                    tau0 = wp.float64(step) * dt
-                    w0 = cw + (cwd + half * cwdd * tau0) * tau0
-                    # the tilt at the step start is that of its first stage (the same tau)
-                    cs0, sn0 = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau0) * tau0)
+                    # the cell's heave and tilt at the step start: those of its first stage
+                    w0, wd0, thd0, cs0, sn0 = _cell_motion(step, 0)
                     if wp.static(owner):
                         # each particle's cell mates and planes within the skin, in candidate order
                         for p in range(g, p_end, groups):
@@ -1249,13 +1294,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         ck1 = ck1 + (t_now - t_last)
                         t_last = t_now
                 for s in range(4):
-                    tau = (wp.float64(step) + stage_c(s)) * dt
-                    w = cw + (cwd + half * cwdd * tau) * tau
-                    wd = cwd + cwdd * tau
-                    thd = cthd + cthdd * tau
-                    # the cell's rotation (an FP64 cos and sin cost about as much as a contact; the angle sum
-                    # costs a few multiply-adds that do not wait on the particle state)
-                    cs, sn = _tilt(cth_c, cth_s, cth, (cthd + half * cthdd * tau) * tau)
+                    w, wd, thd, cs, sn = _cell_motion(step, s)
+                    if s == 3:  # the next step's motion, into the other half of the table (read after a barrier)
+                        for s_row in range(local, 4, wp.block_dim()):
+                            _put_cell_motion(step + 1, s_row, dt, cw, cwd, cwdd, cth, cthd, cthdd, cth_c, cth_s)
                     b = rk4_weight(s)
                     bh = b * h6
                     last = s == 3 and step == n_sub - 1

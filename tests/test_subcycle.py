@@ -89,6 +89,23 @@ def test_subcycle_converges_to_the_per_stage_reference(device, layout):
     assert errors[0] < errors[2]
 
 
+def test_the_particles_see_the_cells_motion_of_every_stage(device):
+    """At one step per beam update the subcycled kernel's particles must follow the per-stage reference, whose cells
+    move with the modal state of every RK stage: 18 balls in each of two cells on a beam driven at 50 N RMS, 300
+    steps. The particle state's difference from the reference is 5e-5 to 1.3e-4 of its change over the run (the
+    predictor's Taylor polynomial against the stages' modal states); a kernel that moved the cell by the first
+    stage's heave and tilt at all four stages reads 3e-3 to 6e-3."""
+    cfg = {"cells": {"layout": "list", "positions": [0.80, 0.84]}, "particles": {"per_cell": 18},
+           "drive": {"rms": 50.0}, "run": {"duration": 0.01, "settle_time": 0.002}}
+    model, st = settled_bed(cfg, device)
+    a, b = model.copy_state(st), model.copy_state(st)
+    SolverRK4(model).step(a, 300)
+    SolverSubcycle(model, n_sub=1).step(b, 300)
+    for name in ("particle_q", "particle_qd", "particle_w"):
+        x, y, x0 = getattr(a, name).numpy(), getattr(b, name).numpy(), getattr(st, name).numpy()
+        assert np.max(np.abs(y - x)) < 1e-3 * np.max(np.abs(x - x0)), name
+
+
 def _settled(per_cell=18, device="cpu"):
     return settled_bed({"cells": {"layout": "list", "positions": [0.80, 0.84]}, "particles": {"per_cell": per_cell},
                         "run": {"duration": 0.01, "settle_time": 0.002}}, device)
@@ -479,7 +496,7 @@ def test_owner_layout_equals_the_item_layout(device):
     tol = 1e-11 if device == "cpu" else 1e-8  # on CUDA the two trajectories differ from the last bits on
     np.testing.assert_allclose(eb, ea, rtol=tol, atol=1e-3 * tol * np.max(np.abs(ea)))
     assert SolverSubcycle(model).layout == "owner"  # the default on the CPU and on CUDA
-    with pytest.raises(ValueError, match="items or owner"):
+    with pytest.raises(ValueError, match="items, owner or once"):
         SolverSubcycle(model, layout="pairs")
 
 
