@@ -1,6 +1,7 @@
 """Stopping a ``warpdamp`` command from outside, as a batch scheduler does: SIGTERM once its progress line
 shows it far enough along."""
 
+import os
 import re
 import signal
 import subprocess
@@ -10,8 +11,11 @@ import sys
 def run_and_terminate(args, progress: str, at: float, timeout: float = 120.0):
     """Run ``python -m warpdamp.cli ARGS``; once the last number ``progress`` (a regex with one group) reads on
     its stderr reaches ``at``, send SIGTERM. Returns (exit code, the rest of stderr)."""
+    # a progress line every 5 ms: a short run on a fast machine would otherwise print its first record line at
+    # its end (one line every 0.5 s), after which the signal stops nothing
+    env = dict(os.environ, WARPDAMP_PROGRESS_INTERVAL="0.005")
     p = subprocess.Popen([sys.executable, "-m", "warpdamp.cli", *map(str, args)], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.PIPE, text=True)
+                         stderr=subprocess.PIPE, text=True, env=env)
     try:
         seen, buf = 0.0, ""
         while seen < at:

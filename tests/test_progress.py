@@ -3,7 +3,9 @@
 import io
 import re
 
-from warpdamp.progress import PHASE_RATE_AFTER_S, Progress
+import pytest
+
+from warpdamp.progress import INTERVAL_ENV, PHASE_RATE_AFTER_S, Progress, default_interval
 
 
 class _Clock:
@@ -54,3 +56,27 @@ def test_a_resumed_records_rate_counts_from_where_it_went_on():
     bar.update(8.0 + clock.t / 100.0, phase="record")
     rate, eta = _read(bar.line)
     assert rate == 100 and abs(eta - 100.0 * (12.0 - clock.t / 100.0)) <= 1
+
+
+def test_the_progress_interval_comes_from_the_environment(monkeypatch):
+    """WARPDAMP_PROGRESS_INTERVAL sets the wall seconds between two lines (the clock here steps 0.1 s an update);
+    unset it is 0.5 s, and a value that is no number of seconds >= 0 is warned about and not taken."""
+    def lines(interval_env):
+        if interval_env is None:
+            monkeypatch.delenv(INTERVAL_ENV, raising=False)
+        else:
+            monkeypatch.setenv(INTERVAL_ENV, interval_env)
+        ticks = iter(0.1 * k for k in range(100))
+        out = io.StringIO()
+        bar = Progress(10.0, stream=out, clock=lambda: next(ticks))
+        for k in range(20):
+            bar.update(0.1 * k, "record")
+        return out.getvalue().count("\r")
+
+    assert lines(None) == 4  # at 0.1 s (the first), then every 0.5 s: 0.6, 1.1, 1.6
+    assert lines("0") == 20
+    assert lines("0.25") == 7
+    for bad in ("fast", "-1", "inf"):
+        monkeypatch.setenv(INTERVAL_ENV, bad)
+        with pytest.warns(UserWarning, match="not a number of seconds"):
+            assert default_interval() == 0.5

@@ -108,6 +108,53 @@ def test_resume_writes_the_uninterrupted_runs_file(runs, device, tmp_path):
     assert result.summary["steps"] == 30000 and summary["fill_fraction"]
 
 
+@pytest.mark.parametrize("runs", ["subcycle"], indirect=True)
+def test_resume_makes_again_a_snapshot_that_a_stop_cut(runs, device, tmp_path):
+    """A snapshot group that a stop cut before its time was written (files of earlier versions: the snapshot's
+    write now holds a stop off) is made again by resume, not read: the resumed file is the whole run's."""
+    _, full, cut = runs  # the subcycled record stopped past its second snapshot
+    path = tmp_path / "cut_snapshot.h5"
+    shutil.copy(cut, path)
+    with h5py.File(path, "r+") as f:
+        del f["snapshots/1"].attrs["time"]
+    warpdamp.resume(str(path), progress=False)
+    a, b = _datasets(full), _datasets(path)
+    assert sorted(a) == sorted(b)
+    if device == "cpu":
+        assert all(np.array_equal(a[k], b[k]) for k in a if k.startswith("snapshots"))
+    with h5py.File(path) as f:
+        assert f["snapshots/1"].attrs["time"] == pytest.approx(0.02, rel=1e-12)
+
+
+def test_a_stop_while_a_snapshot_is_written_waits_for_it(device, tmp_path, capsys):
+    """Ctrl-C while the first snapshot's datasets are written is held until the snapshot is whole, then stops the
+    run: the file keeps the whole snapshot and says it was interrupted."""
+    import os
+    import signal
+
+    create = h5py.Group.create_dataset
+
+    def interrupted_create(self, name, *args, **kwargs):
+        if name == "positions" and self.name.startswith("/snapshots"):
+            os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, inside the deferral
+        return create(self, name, *args, **kwargs)
+
+    out = tmp_path / "cut.h5"
+    mp = pytest.MonkeyPatch()
+    mp.setattr(h5py.Group, "create_dataset", interrupted_create)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            warpdamp.run(_config(device, "subcycle"), str(out), progress=False)
+    finally:
+        mp.undo()
+    assert "writing a snapshot" in capsys.readouterr().err
+    with h5py.File(out) as f:
+        assert f.attrs["status"].startswith("interrupted")
+        g = f["snapshots/0"]
+        assert g.attrs["time"] == pytest.approx(0.01, rel=1e-12)
+        assert sorted(g) == ["angular_velocities", "positions", "velocities"] and g["positions"].shape == (8, 3)
+
+
 def _other_particles(f):
     """A checkpoint of three particles, where the config makes eight."""
     del f["checkpoint/particle_q"]

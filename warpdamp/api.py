@@ -587,7 +587,8 @@ def resume(path, progress: bool = True, device: str | None = None, threads: int 
     for key in [a for a in f.attrs if a == "acquisition_note" or a.startswith("warning_energy")]:
         del f.attrs[key]
     for key in list(f.get("snapshots", {})):
-        if float(f[f"snapshots/{key}"].attrs["time"]) > ckpt["time"] * (1 + 1e-12):
+        t_snap = f[f"snapshots/{key}"].attrs.get("time")  # none: a snapshot cut by a stop (made again)
+        if t_snap is None or float(t_snap) > ckpt["time"] * (1 + 1e-12):
             del f[f"snapshots/{key}"]
     f.attrs["status"] = "running"
     with _closed_with_status(writer, c, summary):
@@ -753,6 +754,7 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float, r
     """The record: blocks of recorder samples, each written as the next runs, with the snapshots and the
     checkpoints (``output.checkpoint_interval``) at block ends. With ``resume`` (:func:`_read_checkpoint`) it
     goes on from a checkpoint's row, the state restored, instead of sampling the start."""
+    from .recorder import stops_deferred
     from .solver import RecordBuffer, particle_state_numpy, record_block
 
     run_c = c["run"]
@@ -806,12 +808,15 @@ def _record(writer, model, solver, state, c, psi_s, bar, settle_offset: float, r
             finish(pending)
             pending = None
             q, qd, w = particle_state_numpy(state, model.n_particles)
-            g = writer.f.create_group(f"snapshots/{sorted(snap_rows).index(k)}")
-            g.attrs["time"] = snap_rows[k]
-            g.attrs["units_time"] = "s"
-            for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"), ("angular_velocities", w, "rad/s")):
-                ds = g.create_dataset(name, data=arr)
-                ds.attrs["units"] = u
+            # whole or not at all: a stop here waits for it (a group cut before its time was set stopped resume)
+            with stops_deferred("writing a snapshot of the particles; stopping once it is written"):
+                g = writer.f.create_group(f"snapshots/{sorted(snap_rows).index(k)}")
+                g.attrs["time"] = snap_rows[k]
+                g.attrs["units_time"] = "s"
+                for name, arr, u in (("positions", q, "m"), ("velocities", qd, "m/s"),
+                                     ("angular_velocities", w, "rad/s")):
+                    ds = g.create_dataset(name, data=arr)
+                    ds.attrs["units"] = u
         if k < n_samples and _time.perf_counter() - last_checkpoint >= interval:
             # the state after the last block, once every row before it is written (on CUDA: one wait)
             if pending is not None:

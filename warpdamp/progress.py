@@ -6,15 +6,36 @@ and ~400 wall s per simulated s), so a run's mean would mislead the ETA of a lon
 
 from __future__ import annotations
 
+import os
 import sys
 import time
+import warnings
 
 #: wall seconds of a phase after which its own rate gives the speed and the ETA
 PHASE_RATE_AFTER_S = 2.0
+#: environment variable: the wall seconds between two progress lines (default 0.5)
+INTERVAL_ENV = "WARPDAMP_PROGRESS_INTERVAL"
+
+
+def default_interval() -> float:
+    """The wall seconds between two progress lines: ``WARPDAMP_PROGRESS_INTERVAL`` where set to a number >= 0,
+    else 0.5 (a value that is not such a number is warned about and not taken)."""
+    text = os.environ.get(INTERVAL_ENV, "").strip()
+    if not text:
+        return 0.5
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not value >= 0.0 or value == float("inf"):
+        warnings.warn(f"{INTERVAL_ENV}={text!r} is not a number of seconds >= 0; progress every 0.5 s",
+                      stacklevel=2)
+        return 0.5
+    return value
 
 
 class Progress:
-    def __init__(self, total_s: float, enabled: bool = True, stream=None, min_interval_s: float = 0.5,
+    def __init__(self, total_s: float, enabled: bool = True, stream=None, min_interval_s: float | None = None,
                  clock=time.perf_counter, start_s: float = 0.0):
         self.total = float(total_s)
         self.enabled = enabled
@@ -22,7 +43,7 @@ class Progress:
         self.clock = clock
         self.t0 = clock()
         self._last = -1e9
-        self.min_interval = min_interval_s
+        self.min_interval = default_interval() if min_interval_s is None else float(min_interval_s)
         self.line = ""
         self._phase = None
         self.start = float(start_s)  # simulated s at which this bar's run began (a resumed record: its checkpoint)
