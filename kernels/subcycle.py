@@ -940,7 +940,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     advance the particle in the same phase: one barrier per stage and a one-pass list rebuild for twice the pair
     evaluations; "once" is the owner layout with each pair evaluated by its lower particle's group, which adds the
     reaction on the higher one by shared atomics (a second barrier per stage; a launch must then have at least as
-    many groups as its cells have particles, as ``SolverSubcycle`` sizes its blocks). ``serial`` (owner layout, one lane, this package's float64 law; one-thread blocks: the CPU)
+    many groups as its cells have particles, as ``SolverSubcycle`` sizes its blocks). ``serial`` (owner layout,
+    one lane, this package's float64 law; one-thread blocks: the CPU)
     evaluates each pair once, from its lower particle, and keeps the reaction for the higher one, whose sum it
     joins in the same order; a launch must then have one thread per block. ``thread_slot`` > 0 makes another copy of the
     same kernel in a module of its own (CPU only: each copy holds its own static shared buffers, so that copies
@@ -1355,9 +1356,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim,
                                                  flag_out)
                         else:
-                            # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
-                            # sides, each side its half of the pair's powers and energy), sums them, and its lanes advance
-                            # it
+                            # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from
+                            # both sides, each side its half of the pair's powers and energy), sums them, and its
+                            # lanes advance it
                             if wp.static(serial):
                                 # one thread runs the block (the CPU): each pair once, from its lower particle, whose
                                 # reaction waits in the item buffer for the higher one (the sums in the same order)
@@ -1407,16 +1408,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             hw_pair = half
                                             if wp.static(serial):
                                                 hw_pair = wp.float64(1.0)
-                                            kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal, plane_offset,
-                                                              w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
-                                                              hw_pair, uniform, kn_c, eta_c, me_c, kn_wc, eta_wc)
+                                            kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal,
+                                                              plane_offset, w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw,
+                                                              a_pw, mu_pw, hw_pair, uniform, kn_c, eta_c, me_c, kn_wc,
+                                                              eta_wc)
                                             touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kin
-                                            # the law where the candidate touches (a plane's reaction on the cell: -fc at
-                                            # the contact point)
+                                            # the law where the candidate touches (a plane's reaction on the
+                                            # cell: -fc at the contact point)
                                             f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
                                                 touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
-                                                friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz,
-                                                i_mx, i_pz, i_pm)
+                                                friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u,
+                                                i_fz, i_mx, i_pz, i_pm)
                                             if wp.static(serial):
                                                 if touch != 0 and k < count:
                                                     ik = k * _ITEM_STRIDE
@@ -1437,10 +1439,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                                 i_u = i_u + u
                                         else:
                                             kp = k - count
-                                            fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi,
-                                                                                        plane_normal[kp], plane_offset[kp],
-                                                                                        w, cs, sn, wd, thd, kpw, a_pw,
-                                                                                        mu_pw, friction_rate)
+                                            fc, tc, fz, mx, pn, pf, u = wall_contact_cs(
+                                                pi, vi, wi, ri, mi, plane_normal[kp], plane_offset[kp], w, cs, sn, wd,
+                                                thd, kpw, a_pw, mu_pw, friction_rate)
                                             f = f + fc
                                             tq = tq + tc
                                             i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd,
