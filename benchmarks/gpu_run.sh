@@ -111,12 +111,12 @@ for what in "${@:-all}"; do
   case $what in
   once)
     # each pair once (the once layout: the lower particle's lanes evaluate it and add the reaction on the higher
-    # one by shared atomics; a second barrier a stage) against the owner layout, alternating: one case at 8 and 4
-    # lanes, 16 cases at 2 and 4 lanes; then the layouts' agreement on cuda:0
+    # one by shared atomics; a second barrier a stage) against the owner layout, alternating: one case at 8 lanes,
+    # 16 cases at 2 lanes (with ONCE_MORE set, also at 4 lanes each); then the layouts' agreement on cuda:0
     for i in 1 2; do
-      onecase 8:float64:1:owner,8:float64:1:once,4:float64:1:once
+      onecase 8:float64:1:owner,8:float64:1:once${ONCE_MORE:+,4:float64:1:once}
       bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-        --variants 2:float64:16:owner,2:float64:16:once,4:float64:16:once
+        --variants 2:float64:16:owner,2:float64:16:once${ONCE_MORE:+,4:float64:16:once}
     done
     timeout 120 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
       "$repo/tests/test_subcycle.py" -k "once_layout" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_once.txt" ;;
