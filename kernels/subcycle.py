@@ -261,6 +261,82 @@ def _group_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
     ...
 
 
+_GROUP_SPLIT_SUM = """
+wp::vec_t<6, wp::float64> r = v;
+#if defined(__CUDA_ARCH__)
+if (lanes > 1) {
+    const int h = lanes >> 1;
+    const bool upper = ((threadIdx.x & 31u) & (unsigned int)h) != 0u;
+    // the first level trades halves: the lower lanes keep the force, the upper the torque (named values, not an
+    // indexed array, which would live on the stack)
+    double m0 = upper ? r[3] : r[0], m1 = upper ? r[4] : r[1], m2 = upper ? r[5] : r[2];
+    const double g0 = upper ? r[0] : r[3], g1 = upper ? r[1] : r[4], g2 = upper ? r[2] : r[5];
+    m0 += __shfl_xor_sync(0xffffffffu, g0, h);
+    m1 += __shfl_xor_sync(0xffffffffu, g1, h);
+    m2 += __shfl_xor_sync(0xffffffffu, g2, h);
+#pragma unroll
+    for (int o = h >> 1; o > 0; o >>= 1) {
+        m0 += __shfl_xor_sync(0xffffffffu, m0, o);
+        m1 += __shfl_xor_sync(0xffffffffu, m1, o);
+        m2 += __shfl_xor_sync(0xffffffffu, m2, o);
+    }
+    r[0] = m0; r[1] = m1; r[2] = m2; r[3] = m0; r[4] = m1; r[5] = m2;
+}
+#elif WP_TILE_BLOCK_DIM > 1
+static double xch[6 * WP_TILE_BLOCK_DIM];
+int t = wp_cpu_get_thread_idx();
+for (int k = 0; k < 6; ++k) xch[6 * t + k] = r[k];
+WP_TILE_SYNC();
+int base = t & ~(lanes - 1);
+bool upper = lanes > 1 && ((t & (lanes >> 1)) != 0);
+for (int k = 0; k < 6; ++k) {
+    double a = 0.0;
+    for (int l = 0; l < lanes; ++l) a += xch[6 * (base + l) + k];
+    // the half a lane does not hold reads NaN here, so that a kernel that used it fails its tests
+    r[k] = (lanes > 1 && ((k < 3) == upper)) ? NAN : a;
+}
+WP_TILE_SYNC();
+#endif
+return r;
+"""
+
+
+@wp.func_native(_GROUP_SPLIT_SUM)
+def _group_split_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
+    """The force (components 0-2) and torque (3-5) of ``v`` summed over this thread's group of ``lanes`` threads,
+    the force in the group's lower half of lanes and the torque in its upper half (``lanes`` > 1; one lane holds
+    both): the butterfly's first level trades halves, so that each later level moves three values, not six. The
+    half a lane does not hold is not a sum (NaN on the CPU's fibers). All 32 lanes of the warp must take part."""
+    ...
+
+
+@wp.func
+def _advance_parts(p: wp.int32, sub: wp.int32, ln: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32,
+                   f: wp.vec3d, tq: wp.vec3d, b: wp.float64, h6: wp.float64, dt: wp.float64, gravity: wp.vec3d,
+                   v_lim: wp.float64, flag_out: wp.array[wp.int32]):
+    """The RK4 stage of particle ``p``'s position, velocity and spin (:func:`_advance`) by the lanes of its group
+    that hold what each part needs after :func:`_group_split_sum`: the position (no force) and the velocity (the
+    force) in lanes 0 and 1 of the lower half (both in lane 0 with two lanes), the spin (the torque) in the first
+    lane of the upper half; one lane advances all three."""
+    j0 = wp.int32(0)
+    j1 = wp.int32(3)
+    if ln > 1:
+        h = ln / 2
+        j1 = j0  # no part
+        if sub == 0:
+            j1 = wp.int32(1)
+            if h == 1:
+                j1 = wp.int32(2)
+        elif sub == 1 and h > 1:
+            j0 = wp.int32(1)
+            j1 = wp.int32(2)
+        elif sub == h:
+            j0 = wp.int32(2)
+            j1 = wp.int32(3)
+    for j in range(j0, j1):
+        _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim, flag_out)
+
+
 _POPC_BELOW = """
 unsigned int m = (unsigned int)bits;
 if (n < 32) m &= (1u << n) - 1u;
@@ -482,6 +558,16 @@ def _group_sum_ft(f: wp.vec3d, tq: wp.vec3d, lanes: wp.int32):
     if lanes == 1:
         return f, tq
     ft = _group_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), lanes)
+    return wp.vec3d(ft[0], ft[1], ft[2]), wp.vec3d(ft[3], ft[4], ft[5])
+
+
+@wp.func
+def _group_split_ft(f: wp.vec3d, tq: wp.vec3d, lanes: wp.int32):
+    """The force and torque summed over this thread's group, the force valid in the group's lower half of lanes and
+    the torque in its upper half (:func:`_group_split_sum`; both, unchanged, for one lane)."""
+    if lanes == 1:
+        return f, tq
+    ft = _group_split_sum(_vec6d(f[0], f[1], f[2], tq[0], tq[1], tq[2]), lanes)
     return wp.vec3d(ft[0], ft[1], ft[2]), wp.vec3d(ft[3], ft[4], ft[5])
 
 
@@ -1342,7 +1428,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                         ik = rx + k * 6
                                         _rx_add_vec(ik, -fc)
                                         _rx_add_vec(ik + 3, wp.cross(arm_j * nrm, fc))
-                            f, tq = _group_sum_ft(f, tq, ln)
+                            f, tq = _group_split_ft(f, tq, ln)
                             block_sync()
                             if p < count:
                                 if ev:  # no advance: this half is cleared for the next stage that takes it
@@ -1352,9 +1438,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                 else:
                                     f = f + _rx_vec(rx + p * 6)
                                     tq = tq + _rx_vec(rx + p * 6 + 3)
-                                    for j in range(sub, 3, ln):
-                                        _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim,
-                                                 flag_out)
+                                    _advance_parts(p, sub, ln, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
                         else:
                             # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from
                             # both sides, each side its half of the pair's powers and energy), sums them, and its
@@ -1450,11 +1534,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                             i_pf = i_pf + bh * pf
                                             if last:
                                                 i_u = i_u + u
-                                f, tq = _group_sum_ft(f, tq, ln)
+                                f, tq = _group_split_ft(f, tq, ln)
                                 if p < count and not ev:
                                     # the group's lanes advance the particle's position, velocity and spin at once
-                                    for j in range(sub, 3, ln):
-                                        _advance(p * _STRIDE, rd, wr, s, j, f, tq, b, h6, dt, gravity, v_lim, flag_out)
+                                    _advance_parts(p, sub, ln, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim,
+                                                   flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()
