@@ -26,8 +26,10 @@ particle, in one warp) find each particle's candidates within a skin (cell mates
   each); one barrier after each of the two phases.
 * "owner": the candidates stay each particle's list (one pass, one barrier). At every RK stage each particle's
   group evaluates its own list (a pair from both sides; the kinematics per kind of contact, then one law for
-  both), one butterfly sums it, and its lanes advance the particle (position, velocity and spin a lane each): one
-  phase, one barrier.
+  both), one butterfly sums it (its first level trades halves, so that the force ends in the group's lower lanes
+  and the torque in its upper ones, three values a level), and its lanes advance the particle (position, velocity
+  and spin a lane each, each in a lane that holds what it needs): one phase, one barrier. The cell's heave and
+  tilt at each stage come from a small table of the block, made one step ahead by four threads.
 * "once": the owner layout with each pair of cell mates evaluated once, by its lower particle's group (its list
   holds the mates above it and the planes), which adds the pair's reaction on the higher particle into a shared
   buffer by atomic adds; a barrier, then each group adds its particle's reactions and advances it: two barriers a
