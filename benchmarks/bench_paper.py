@@ -260,7 +260,7 @@ def main(argv=None):
                         "solver's)")
     p.add_argument("--list-steps", type=int, help="steps between contact-list rebuilds (default: the solver's)")
     p.add_argument("--json", help="append the result as a JSON line to this file")
-    p.add_argument("--layout", choices=("items", "owner", "once"),
+    p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT[:MINBLOCKS]][,...] "
                    "(e.g. 8:float64:1,4:float32:16:owner,1:float64:16:owner:10); --cases, --lanes, "

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|once|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -107,19 +107,6 @@ for what in "${@:-all}"; do
     for i in 1 2; do
       onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
     done ;;
-  esac
-  case $what in
-  once)
-    # each pair once (the once layout: the lower particle's lanes evaluate it and add the reaction on the higher
-    # one by shared atomics; a second barrier a stage) against the owner layout, alternating: one case at 8 lanes,
-    # 16 cases at 2 lanes (with ONCE_MORE set, also at 4 lanes each); then the layouts' agreement on cuda:0
-    for i in 1 2; do
-      onecase 8:float64:1:owner,8:float64:1:once${ONCE_MORE:+,4:float64:1:once}
-      bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-        --variants 2:float64:16:owner,2:float64:16:once${ONCE_MORE:+,4:float64:16:once}
-    done
-    timeout 120 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "once_layout" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_once.txt" ;;
   esac
   case $what in
   clockstest)

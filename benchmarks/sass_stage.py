@@ -47,10 +47,8 @@ def find_cuobjdump(explicit: str | None = None) -> str:
                      "pip install nvidia-cuda-cuobjdump nvidia-cuda-nvdisasm")
 
 
-def stage_instructions(sass: str, phases: int = 1) -> list[str]:
-    """The instructions (predicates kept) strictly between the block barriers around the first ``SHFL.BFLY``
-    (``phases`` 2: from the barrier before it to the second barrier after it, the barrier between them left out:
-    the once layout's stage)."""
+def stage_instructions(sass: str) -> list[str]:
+    """The instructions (predicates kept) strictly between the block barriers around the first ``SHFL.BFLY``."""
     ins = [m.group(2) for m in map(_LINE.match, sass.splitlines()) if m]
     try:
         first = next(i for i, t in enumerate(ins) if "SHFL.BFLY" in t)
@@ -59,9 +57,9 @@ def stage_instructions(sass: str, phases: int = 1) -> list[str]:
     bars = [i for i, t in enumerate(ins) if "BAR.SYNC" in t]
     before = [b for b in bars if b < first]
     after = [b for b in bars if b > first]
-    if not before or len(after) < phases:
+    if not before or not after:
         raise SystemExit("error: the group sum is not between two block barriers")
-    return [t for t in ins[max(before) + 1:after[phases - 1]] if "BAR.SYNC" not in t]
+    return ins[max(before) + 1:min(after)]
 
 
 def opcode_counts(instructions: list[str]) -> collections.Counter:
@@ -80,8 +78,6 @@ def main(argv=None) -> int:
     ap.add_argument("--lanes", type=int, default=8, help="threads per particle (2 or more), default 8")
     ap.add_argument("--precision", default="float64", choices=("float64", "float32"),
                     help="the contact law's precision (float32: kernels/contact_f32.py), default float64")
-    ap.add_argument("--layout", default="owner", choices=("owner", "once"),
-                    help="the contact layout (once: each pair evaluated once, reactions by shared atomics)")
     ap.add_argument("--out", default=None, help="folder for the build and k.sass (default: a temporary one)")
     ap.add_argument("--cuobjdump", default=None, help="path of cuobjdump")
     args = ap.parse_args(argv)
@@ -98,7 +94,7 @@ def main(argv=None) -> int:
     out = args.out or tempfile.mkdtemp(prefix="sass_stage_")
     shutil.rmtree(out, ignore_errors=True)
     kernel = subcycle.subcycle_particles_kernel(args.threads, args.min_blocks, args.precision, lanes=args.lanes,
-                                                layout=args.layout)
+                                                layout="owner")
     kernel.module.options["block_dim"] = args.threads
     wp.compile_aot_module(kernel.module, arch=90, module_dir=out, use_ptx=False)
     cubin = glob.glob(os.path.join(out, "*.cubin"))[0]
@@ -107,11 +103,11 @@ def main(argv=None) -> int:
     res = subprocess.run([tool, "-res-usage", cubin], capture_output=True, text=True, env=env, check=True).stdout
     with open(os.path.join(out, "k.sass"), "w") as fh:
         fh.write(sass)
-    stage = stage_instructions(sass, 2 if args.layout == "once" else 1)
+    stage = stage_instructions(sass)
     ops = opcode_counts(stage)
     usage = re.search(r"REG:(\d+) STACK:(\d+) SHARED:(\d+)", res)
     local = sum(1 for m in map(_LINE.match, sass.splitlines()) if m and re.search(r"\b(LDL|STL)\b", m.group(2)))
-    print(f"{args.layout} layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
+    print(f"owner layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
           f"{args.precision} law")
     if usage:
         print(f"registers {usage.group(1)}, stack {usage.group(2)} B, static shared {usage.group(3)} B, "

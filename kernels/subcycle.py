@@ -30,11 +30,6 @@ particle, in one warp) find each particle's candidates within a skin (cell mates
   and the torque in its upper ones, three values a level), and its lanes advance the particle (position, velocity
   and spin a lane each, each in a lane that holds what it needs): one phase, one barrier. The cell's heave and
   tilt at each stage come from a small table of the block, made one step ahead by four threads.
-* "once": the owner layout with each pair of cell mates evaluated once, by its lower particle's group (its list
-  holds the mates above it and the planes), which adds the pair's reaction on the higher particle into a shared
-  buffer by atomic adds; a barrier, then each group adds its particle's reactions and advances it: two barriers a
-  stage for fewer contact evaluations. The atomics' order varies from run to run on CUDA: a run is reproducible to
-  round-off, not bitwise.
 
 A particle faster than ``skin / (4 list_steps dt)`` raises a flag, so that no contact can be missed silently,
 and a rebuild whose candidates overflow the room for them (``ITEM_CAPACITY`` items of a cell, or a particle's
@@ -159,36 +154,6 @@ def _shared_item(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
 
 
 _SHARED_I32 = _shared_buffer("int", 2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES)
-
-#: doubles of the "once" layout's reaction buffer: two halves (stages alternate), each the force and torque of
-#: every particle of the cell
-_RX_HALF = wp.constant(6 * MAX_CELL_PARTICLES)
-_SHARED_RX = f"""
-#if defined(__CUDA_ARCH__)
-__shared__ double buf[{12 * MAX_CELL_PARTICLES}];
-#else
-static double buf[{12 * MAX_CELL_PARTICLES}];
-#endif
-if (mode == 2) {{
-#if defined(__CUDA_ARCH__)
-    atomicAdd(&buf[idx], val);
-#else
-    buf[idx] += val;
-#endif
-    return 0.0;
-}}
-if (mode == 1) buf[idx] = val;
-return buf[idx];
-"""
-
-
-@wp.func_native(_SHARED_RX)
-def _shared_rx(idx: wp.int32, val: wp.float64, mode: wp.int32) -> wp.float64:
-    """The "once" layout's shared reactions (as :func:`_shared_f64`, its own buffer): element ``idx``, set to
-    ``val`` first (``mode`` 1), or ``val`` added to it by an atomic add on CUDA (``mode`` 2, returns 0; on the CPU's
-    cooperative fibers a plain add, which no other fiber interrupts)."""
-    ...
-
 
 @wp.func_native(_SHARED_I32)
 def _shared_i32(idx: wp.int32, val: wp.int32, write: wp.int32) -> wp.int32:
@@ -459,19 +424,6 @@ def _cell_motion(step: wp.int32, s: wp.int32):
     zero = wp.float64(0.0)
     return (_shared_kin(base, zero, 0), _shared_kin(base + 1, zero, 0), _shared_kin(base + 2, zero, 0),
             _shared_kin(base + 3, zero, 0), _shared_kin(base + 4, zero, 0))
-
-
-@wp.func
-def _rx_vec(idx: wp.int32):
-    return wp.vec3d(_shared_rx(idx, wp.float64(0.0), 0), _shared_rx(idx + 1, wp.float64(0.0), 0),
-                    _shared_rx(idx + 2, wp.float64(0.0), 0))
-
-
-@wp.func
-def _rx_add_vec(idx: wp.int32, v: wp.vec3d):
-    _shared_rx(idx, v[0], 2)
-    _shared_rx(idx + 1, v[1], 2)
-    _shared_rx(idx + 2, v[2], 2)
 
 
 @wp.func
@@ -1026,24 +978,20 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     ``layout`` "items" evaluates every pair of cell mates once as a contact item and sums the items per particle
     after a barrier; "owner" has each particle's group evaluate its own candidates (pairs from both sides) and
     advance the particle in the same phase: one barrier per stage and a one-pass list rebuild for twice the pair
-    evaluations; "once" is the owner layout with each pair evaluated by its lower particle's group, which adds the
-    reaction on the higher one by shared atomics (a second barrier per stage; a launch must then have at least as
-    many groups as its cells have particles, as ``SolverSubcycle`` sizes its blocks). ``serial`` (owner layout,
-    one lane, this package's float64 law; one-thread blocks: the CPU)
+    evaluations. ``serial`` (owner layout, one lane, this package's float64 law; one-thread blocks: the CPU)
     evaluates each pair once, from its lower particle, and keeps the reaction for the higher one, whose sum it
     joins in the same order; a launch must then have one thread per block. ``thread_slot`` > 0 makes another copy of the
     same kernel in a module of its own (CPU only: each copy holds its own static shared buffers, so that copies
     run concurrently on CPU threads, one slot per thread; see ``SolverSubcycle``'s ``threads``)."""
-    if layout not in ("items", "owner", "once"):
-        raise ValueError(f"layout must be items, owner or once, got {layout!r}")
+    if layout not in ("items", "owner"):
+        raise ValueError(f"layout must be items or owner, got {layout!r}")
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
         raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
     key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
            0 if lanes is None else int(lanes), layout, bool(serial), int(thread_slot))
-    owner = layout in ("owner", "once")
-    once = layout == "once"
+    owner = layout == "owner"
     clocks = bool(phase_clocks)
     fixed_lanes = key[5]
     if law is None:
@@ -1055,8 +1003,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     serial = bool(serial)
     if serial and (layout != "owner" or law is not contact or (lanes is not None and int(lanes) != 1)):
         raise ValueError("the serial kernel is the owner layout's with one lane and the float64 law")
-    if once and law is not contact:
-        raise ValueError("the once layout takes this package's float64 contact law")
     pair_contact = law.pair_contact
     wall_contact_cs = law.wall_contact_cs
     if key not in _VARIANTS:
@@ -1231,9 +1177,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _shared_f64(bp + 37, particle_mass[i], 1)
                     _shared_f64(bp + 38, particle_inv_inertia[i], 1)
                     _shared_f64(bp + 39, wp.float64(1.0) / particle_mass[i], 1)
-            if wp.static(once):  # both halves of the reaction buffer cleared
-                for e in range(local, 2 * _RX_HALF, wp.block_dim()):
-                    _shared_rx(e, zero, 1)
             # the tilt at the interval start (its cos and sin at every stage follow by the angle sum)
             cth_c = wp.cos(cth)
             cth_s = wp.sin(cth)
@@ -1291,9 +1234,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             for it in range(n_it):
                                 k = it * ln + sub
                                 kind = _candidate(p, k, count, n_cand, skin, w0, cs0, sn0, plane_normal, plane_offset)
-                                if wp.static(once):  # the mates above p and the planes: each pair once
-                                    if kind == 3:
-                                        kind = wp.int32(0)
                                 bits = _group_ballot(wp.min(kind, 1), ln)
                                 slot = n_list + _popc_below(bits, sub)
                                 if kind != 0 and slot < lcap:
@@ -1397,150 +1337,105 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     rd = (s % 2) * 9
                     wr = 9 - rd
                     if wp.static(owner):
-                        if wp.static(once):
-                            # each particle's group evaluates its list (the mates above it and the planes: each
-                            # pair once, its whole powers and energy) and adds each pair's reaction on the higher
-                            # particle into this stage's half of the reaction buffer; after a barrier it adds its
-                            # particle's reactions and its lanes advance it (a group per particle: groups >= count)
-                            p = g
+                        # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
+                        # sides, each side its half of the pair's powers and energy), sums them, and its lanes advance
+                        # it
+                        if wp.static(serial):
+                            # one thread runs the block (the CPU): each pair once, from its lower particle, whose
+                            # reaction waits in the item buffer for the higher one (the sums in the same order)
+                            for p in range(count):
+                                _item_set_vec(p * _ITEM_STRIDE, zv)
+                                _item_set_vec(p * _ITEM_STRIDE + 3, zv)
+                        for p in range(g, p_end, groups):
                             f = zv
                             tq = zv
-                            rx = (s % 2) * _RX_HALF
                             if p < count:
-                                if sub == 0:  # the other half, read at the last stage, is cleared for the next one
-                                    for e in range(6):
-                                        _shared_rx(_RX_HALF - rx + p * 6 + e, zero, 1)
+                                if wp.static(serial):
+                                    f = _item_vec(p * _ITEM_STRIDE)
+                                    tq = _item_vec(p * _ITEM_STRIDE + 3)
                                 bp = p * _STRIDE
                                 pi = _sh_vec(bp + rd)
                                 vi = _sh_vec(bp + rd + 3)
                                 wi = _sh_vec(bp + rd + 6)
                                 ri = _sh(bp + 36)
                                 mi = _sh(bp + 37)
+                                if wp.static(lean32):
+                                    ri32 = wp.float32(ri)
+                                    mi32 = wp.float32(mi)
+                                    wi32 = contact_f32.to_f32(wi)
+                                    kn_w = kn_wc32
+                                    eta_w = eta_wc32
+                                    if uniform == 0:
+                                        kn_w, eta_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
                                 for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
                                     k = _shared_i32(p * lcap + e, 0, 0)
-                                    kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal, plane_offset,
-                                                      w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
-                                                      wp.float64(1.0), uniform, kn_c, eta_c, me_c, kn_wc, eta_wc)
-                                    touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kin
-                                    f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
-                                        touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
-                                        friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz,
-                                        i_mx, i_pz, i_pm)
-                                    if touch != 0 and k < count:
-                                        ik = rx + k * 6
-                                        _rx_add_vec(ik, -fc)
-                                        _rx_add_vec(ik + 3, wp.cross(arm_j * nrm, fc))
-                            f, tq = _group_split_ft(f, tq, ln)
-                            block_sync()
-                            if p < count:
-                                if ev:  # no advance: this half is cleared for the next stage that takes it
-                                    if sub == 0:
-                                        for e in range(6):
-                                            _shared_rx(rx + p * 6 + e, zero, 1)
-                                else:
-                                    f = f + _rx_vec(rx + p * 6)
-                                    tq = tq + _rx_vec(rx + p * 6 + 3)
-                                    _advance_parts(p, sub, ln, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
-                        else:
-                            # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from
-                            # both sides, each side its half of the pair's powers and energy), sums them, and its
-                            # lanes advance it
-                            if wp.static(serial):
-                                # one thread runs the block (the CPU): each pair once, from its lower particle, whose
-                                # reaction waits in the item buffer for the higher one (the sums in the same order)
-                                for p in range(count):
-                                    _item_set_vec(p * _ITEM_STRIDE, zv)
-                                    _item_set_vec(p * _ITEM_STRIDE + 3, zv)
-                            for p in range(g, p_end, groups):
-                                f = zv
-                                tq = zv
-                                if p < count:
                                     if wp.static(serial):
-                                        f = _item_vec(p * _ITEM_STRIDE)
-                                        tq = _item_vec(p * _ITEM_STRIDE + 3)
-                                    bp = p * _STRIDE
-                                    pi = _sh_vec(bp + rd)
-                                    vi = _sh_vec(bp + rd + 3)
-                                    wi = _sh_vec(bp + rd + 6)
-                                    ri = _sh(bp + 36)
-                                    mi = _sh(bp + 37)
+                                        if k < p:
+                                            continue  # the lower particle's evaluation left its reaction
                                     if wp.static(lean32):
-                                        ri32 = wp.float32(ri)
-                                        mi32 = wp.float32(mi)
-                                        wi32 = contact_f32.to_f32(wi)
-                                        kn_w = kn_wc32
-                                        eta_w = eta_wc32
-                                        if uniform == 0:
-                                            kn_w, eta_w = contact_f32.wall_constants(kpw32, a_pw32, ri32, mi32)
-                                    for e in range(sub, _shared_i32(_LIST_COUNT + p, 0, 0), ln):
-                                        k = _shared_i32(p * lcap + e, 0, 0)
+                                        # as below, with the float32 law
+                                        kin = _kinematics32(k, count, rd, pi, vi, wi32, ri, ri32, mi32,
+                                                            plane_normal, plane_offset, w, cs, sn, wd, thd, kpp32,
+                                                            a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half, uniform,
+                                                            kn_c32, eta_c32, me_c32)
+                                        touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm, hw = kin
+                                        f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
+                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
+                                            arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz,
+                                            i_pm)
+                                    elif wp.static(unified):
+                                        # a warp's lanes hold cell mates and planes alike: only the kinematics
+                                        # of the contact branch, its law runs once for both kinds
+                                        hw_pair = half
                                         if wp.static(serial):
-                                            if k < p:
-                                                continue  # the lower particle's evaluation left its reaction
-                                        if wp.static(lean32):
-                                            # as below, with the float32 law
-                                            kin = _kinematics32(k, count, rd, pi, vi, wi32, ri, ri32, mi32,
-                                                                plane_normal, plane_offset, w, cs, sn, wd, thd, kpp32,
-                                                                a_pp32, mu_pp32, kn_w, eta_w, mu_pw32, half, uniform,
-                                                                kn_c32, eta_c32, me_c32)
-                                            touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm, hw = kin
-                                            f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
-                                                touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
-                                                arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz,
-                                                i_pm)
-                                        elif wp.static(unified):
-                                            # a warp's lanes hold cell mates and planes alike: only the kinematics
-                                            # of the contact branch, its law runs once for both kinds
-                                            hw_pair = half
-                                            if wp.static(serial):
-                                                hw_pair = wp.float64(1.0)
-                                            kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal,
-                                                              plane_offset, w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw,
-                                                              a_pw, mu_pw, hw_pair, uniform, kn_c, eta_c, me_c, kn_wc,
-                                                              eta_wc)
-                                            touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kin
-                                            # the law where the candidate touches (a plane's reaction on the
-                                            # cell: -fc at the contact point)
-                                            f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
-                                                touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
-                                                friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u,
-                                                i_fz, i_mx, i_pz, i_pm)
-                                            if wp.static(serial):
-                                                if touch != 0 and k < count:
-                                                    ik = k * _ITEM_STRIDE
-                                                    _item_set_vec(ik, _item_vec(ik) - fc)
-                                                    _item_set_vec(ik + 3, _item_vec(ik + 3) + wp.cross(arm_j * nrm, fc))
-                                        elif k < count:
-                                            bk = k * _STRIDE
-                                            fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
-                                                                                    _sh_vec(bk + rd + 3),
-                                                                                    _sh_vec(bk + rd + 6), _sh(bk + 36),
-                                                                                    _sh(bk + 37), kpp, a_pp, mu_pp,
-                                                                                    friction_rate)
-                                            f = f + fc
-                                            tq = tq + tc
-                                            i_pn = i_pn + bh * pn
-                                            i_pf = i_pf + bh * pf
-                                            if last:
-                                                i_u = i_u + u
-                                        else:
-                                            kp = k - count
-                                            fc, tc, fz, mx, pn, pf, u = wall_contact_cs(
-                                                pi, vi, wi, ri, mi, plane_normal[kp], plane_offset[kp], w, cs, sn, wd,
-                                                thd, kpw, a_pw, mu_pw, friction_rate)
-                                            f = f + fc
-                                            tq = tq + tc
-                                            i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd,
-                                                                                 thd)
-                                            i_pn = i_pn + bh * pn
-                                            i_pf = i_pf + bh * pf
-                                            if last:
-                                                i_u = i_u + u
-                                f, tq = _group_split_ft(f, tq, ln)
-                                if p < count and not ev:
-                                    # the group's lanes advance the particle's position, velocity and spin at once
-                                    _advance_parts(p, sub, ln, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim,
-                                                   flag_out)
+                                            hw_pair = wp.float64(1.0)
+                                        kin = _kinematics(k, count, rd, pi, vi, wi, ri, mi, plane_normal, plane_offset,
+                                                          w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
+                                                          hw_pair, uniform, kn_c, eta_c, me_c, kn_wc, eta_wc)
+                                        touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kin
+                                        # the law where the candidate touches (a plane's reaction on the cell: -fc at
+                                        # the contact point)
+                                        f, tq, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
+                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
+                                            friction_rate, arm_i, arm, hw, bh, wd, thd, f, tq, i_pn, i_pf, i_u, i_fz,
+                                            i_mx, i_pz, i_pm)
+                                        if wp.static(serial):
+                                            if touch != 0 and k < count:
+                                                ik = k * _ITEM_STRIDE
+                                                _item_set_vec(ik, _item_vec(ik) - fc)
+                                                _item_set_vec(ik + 3, _item_vec(ik + 3) + wp.cross(arm_j * nrm, fc))
+                                    elif k < count:
+                                        bk = k * _STRIDE
+                                        fc, tc, tk, pn, pf, u = pair_contact(pi, vi, wi, ri, mi, _sh_vec(bk + rd),
+                                                                                _sh_vec(bk + rd + 3),
+                                                                                _sh_vec(bk + rd + 6), _sh(bk + 36),
+                                                                                _sh(bk + 37), kpp, a_pp, mu_pp,
+                                                                                friction_rate)
+                                        f = f + fc
+                                        tq = tq + tc
+                                        i_pn = i_pn + bh * pn
+                                        i_pf = i_pf + bh * pf
+                                        if last:
+                                            i_u = i_u + u
+                                    else:
+                                        kp = k - count
+                                        fc, tc, fz, mx, pn, pf, u = wall_contact_cs(pi, vi, wi, ri, mi,
+                                                                                    plane_normal[kp], plane_offset[kp],
+                                                                                    w, cs, sn, wd, thd, kpw, a_pw,
+                                                                                    mu_pw, friction_rate)
+                                        f = f + fc
+                                        tq = tq + tc
+                                        i_fz, i_mx, i_pz, i_pm = _wall_terms(i_fz, i_mx, i_pz, i_pm, bh, fz, mx, wd,
+                                                                             thd)
+                                        i_pn = i_pn + bh * pn
+                                        i_pf = i_pf + bh * pf
+                                        if last:
+                                            i_u = i_u + u
+                            f, tq = _group_split_ft(f, tq, ln)
+                            if p < count and not ev:
+                                # the group's lanes advance the particle's position, velocity and spin at once
+                                _advance_parts(p, sub, ln, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim,
+                                               flag_out)
                         block_sync()
                         if wp.static(clocks):
                             t_now = _clock()

@@ -200,7 +200,7 @@ def test_float32_contact_law_in_the_subcycled_kernel(device, lanes):
         SolverSubcycle(model, contact_precision="half")
 
 
-@pytest.mark.parametrize("layout", ["items", "owner", "once"])
+@pytest.mark.parametrize("layout", ["items", "owner"])
 @pytest.mark.parametrize("lanes", [1, 4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     """The CUDA path of the subcycled kernel (lane groups per particle, contact items by ballots, one thread
@@ -228,37 +228,6 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
         x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
         assert np.max(np.abs(x - y)) <= 1e-12 * np.max(np.abs(x)), name
     assert np.array_equal(a.step.numpy(), b.step.numpy())
-
-
-def test_the_once_layout_runs_the_owner_layouts_physics(device):
-    """The once layout (each pair evaluated once, by its lower particle, the reaction on the higher one by shared
-    atomics) against the owner layout (each pair from both sides), 8 lanes (on the CPU the CUDA block algorithm on
-    fibers): the same contacts summed in another order, so the same run to round-off over 100 steps in the particle
-    state, the modes and the ledger; and it evaluates fewer candidates: its lists hold no mate below a particle."""
-    import warp as wp
-
-    model, st = _settled(device=device)
-    a, b = model.copy_state(st), model.copy_state(st)
-    saved = wp.config.enable_cpu_blocks
-    wp.config.enable_cpu_blocks = True
-    try:
-        own = SolverSubcycle(model, n_sub=5, lanes=8, layout="owner")
-        once = SolverSubcycle(model, n_sub=5, lanes=8, layout="once")
-        assert not once.serial and once.block_dim == own.block_dim == 160
-        own.step(a, 100)
-        once.step(b, 100)
-        once.check()
-    finally:
-        wp.config.enable_cpu_blocks = saved
-    moved = np.max(np.abs(a.particle_q.numpy() - st.particle_q.numpy()))
-    assert moved > 1e-8  # the bed settles on: ~50 nm in the 100 steps
-    for name in ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy"):
-        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
-        assert np.max(np.abs(x - y)) <= 1e-11 * np.max(np.abs(x)), name
-    with pytest.raises(ValueError, match="float64 contact law"):
-        SolverSubcycle(model, lanes=8, layout="once", contact_precision="float32")
-    with pytest.raises(ValueError, match="items, owner or once"):
-        SolverSubcycle(model, layout="pairs")
 
 
 def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
@@ -496,7 +465,7 @@ def test_owner_layout_equals_the_item_layout(device):
     tol = 1e-11 if device == "cpu" else 1e-8  # on CUDA the two trajectories differ from the last bits on
     np.testing.assert_allclose(eb, ea, rtol=tol, atol=1e-3 * tol * np.max(np.abs(ea)))
     assert SolverSubcycle(model).layout == "owner"  # the default on the CPU and on CUDA
-    with pytest.raises(ValueError, match="items, owner or once"):
+    with pytest.raises(ValueError, match="items or owner"):
         SolverSubcycle(model, layout="pairs")
 
 

@@ -295,12 +295,8 @@ class SolverSubcycle:
         law: profiling only: another contact law for the particle kernel (see
             :func:`warpdamp.kernels.subcycle.subcycle_particles_kernel`)
         layout: the particle kernel's contact layout, "items" (each pair of cell mates evaluated once, then
-            summed per particle), "owner" (each particle's lanes evaluate its own candidates, pairs from both
-            sides, and advance it: one barrier per stage) or "once" (the owner layout with each pair evaluated
-            once, by its lower particle, whose lanes add the reaction on the higher one by shared atomics: two
-            barriers per stage; on CUDA reproducible to round-off, not bitwise, and the float64 law only); the
-            same physics in each, bitwise on the CPU (whose one-lane owner kernel already evaluates each pair
-            once).
+            summed per particle) or "owner" (each particle's lanes evaluate its own candidates, pairs from both
+            sides, and advance it: one barrier per stage); the same physics either way, bitwise on the CPU.
             Default: "owner" (on the CPU one lane: no item pass, 22 % faster; on an H200 9 % faster for one
             case and 2.1x for 16, benchmarks/RESULTS.md)
         threads: on the CPU, the cells' particle work of a launch split over this many threads (contiguous ranges
@@ -349,8 +345,8 @@ class SolverSubcycle:
         blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
         if layout is None:
             layout = "owner"
-        if layout not in ("items", "owner", "once"):
-            raise ValueError(f"contact layout must be items, owner or once, got {layout!r}")
+        if layout not in ("items", "owner"):
+            raise ValueError(f"contact layout must be items or owner, got {layout!r}")
         if lanes is None:
             lanes = (8 if model.n_cells <= 160 else (4 if layout == "items" else 2)) if cuda else 1
         lanes = int(lanes) if blocks else 1
@@ -367,15 +363,10 @@ class SolverSubcycle:
             per_sm = 512 if layout == "items" else 320  # threads resident per SM (owner: 168 registers each)
             min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, per_sm // self.max_threads)
         self.min_blocks = int(min_blocks)
-        # one-thread blocks (the CPU) evaluate each pair once in the owner layout with the float64 law (and so
-        # the once layout there is the owner layout's serial kernel)
-        self.serial = (layout in ("owner", "once") and self.block_dim == 1 and contact_precision == "float64"
-                       and law is None)
-        if layout == "once" and not self.serial and (contact_precision != "float64" or law is not None):
-            raise ValueError("the once contact layout takes the float64 contact law")
+        # one-thread blocks (the CPU) evaluate each pair once in the owner layout with the float64 law
+        self.serial = layout == "owner" and self.block_dim == 1 and contact_precision == "float64" and law is None
         self._kernel = subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks,
-                                                 law, lanes=self.lanes, layout="owner" if self.serial else layout,
-                                                 serial=self.serial)
+                                                 law, lanes=self.lanes, layout=layout, serial=self.serial)
         self.layout = layout
         self.contact_precision = contact_precision
         radius = model.host.get("particle_radius")
@@ -442,8 +433,7 @@ class SolverSubcycle:
         d = m.device
         self._thread_kernels = [self._kernel] + [
             subcycle_particles_kernel(self.max_threads, self.min_blocks, contact_precision, phase_clocks, law,
-                                      lanes=self.lanes, layout="owner" if self.serial else self.layout,
-                                      serial=self.serial, thread_slot=k)
+                                      lanes=self.lanes, layout=self.layout, serial=self.serial, thread_slot=k)
             for k in range(1, self.threads)]
         n_cases = m.n_cases
         # each range's own counters: a sampling launch's cell blocks count their arrivals (never a closer: the
