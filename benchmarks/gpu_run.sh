@@ -27,6 +27,10 @@ done
 nvidia-smi --query-gpu=name,driver_version,memory.total --format=csv,noheader | tee "$OUT/gpu.txt"
 python3 -c "import warp; print('warp', warp.__version__)" | tee -a "$OUT/gpu.txt"
 git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
+# the tree's own digest (the device's copy of .git may be older than its files: on 2026-12-24 it named the session's
+# first commit); the same command in a checkout of a commit gives that commit's
+(cd "$repo" && echo "tree digest (kernels/*.py warpdamp/*.py) $(cat $(ls kernels/*.py warpdamp/*.py | sort) | sha1sum | cut -c1-16)") \
+  | tee -a "$OUT/gpu.txt"
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
 bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
