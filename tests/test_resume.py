@@ -126,27 +126,35 @@ def test_resume_makes_again_a_snapshot_that_a_stop_cut(runs, device, tmp_path):
         assert f["snapshots/1"].attrs["time"] == pytest.approx(0.02, rel=1e-12)
 
 
-def test_a_stop_while_a_snapshot_is_written_waits_for_it(device, tmp_path, capsys):
-    """Ctrl-C while the first snapshot's datasets are written is held until the snapshot is whole, then stops the
-    run: the file keeps the whole snapshot and says it was interrupted."""
+def _run_stopped_in(device, out, owner, name, when=lambda *args, **kwargs: True):
+    """A run to ``out`` with Ctrl-C at the first call of ``owner.name`` for which ``when`` holds (the signal is
+    handled at once, in this thread, inside whatever deferral the call runs in); it must stop with a
+    ``KeyboardInterrupt``."""
     import os
     import signal
 
-    create = h5py.Group.create_dataset
+    original = getattr(owner, name)
 
-    def interrupted_create(self, name, *args, **kwargs):
-        if name == "positions" and self.name.startswith("/snapshots"):
-            os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, inside the deferral
-        return create(self, name, *args, **kwargs)
+    def interrupted(*args, **kwargs):
+        if when(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGINT)
+        return original(*args, **kwargs)
 
-    out = tmp_path / "cut.h5"
     mp = pytest.MonkeyPatch()
-    mp.setattr(h5py.Group, "create_dataset", interrupted_create)
+    mp.setattr(owner, name, interrupted)
     try:
         with pytest.raises(KeyboardInterrupt):
             warpdamp.run(_config(device, "subcycle"), str(out), progress=False)
     finally:
         mp.undo()
+
+
+def test_a_stop_while_a_snapshot_is_written_waits_for_it(device, tmp_path, capsys):
+    """Ctrl-C while the first snapshot's datasets are written is held until the snapshot is whole, then stops the
+    run: the file keeps the whole snapshot and says it was interrupted."""
+    out = tmp_path / "cut.h5"
+    _run_stopped_in(device, out, h5py.Group, "create_dataset",
+                    lambda group, name, *args, **kwargs: name == "positions" and group.name.startswith("/snapshots"))
     assert "writing a snapshot" in capsys.readouterr().err
     with h5py.File(out) as f:
         assert f.attrs["status"].startswith("interrupted")
@@ -222,23 +230,8 @@ def test_the_cli_resumes_a_run_stopped_by_sigterm(runs, device, tmp_path, capsys
 def test_a_stop_during_a_checkpoint_waits_for_it(device, tmp_path, capsys):
     """Ctrl-C while a checkpoint is written (the first of the record) is held until the checkpoint is whole, then
     stops the run: the file keeps a checkpoint that resume goes on from, and stderr says why the stop waited."""
-    import os
-    import signal
-
-    put = api._put_checkpoint
-
-    def interrupted_put(*args, **kwargs):
-        os.kill(os.getpid(), signal.SIGINT)  # handled at once, in this thread, inside the deferral
-        return put(*args, **kwargs)
-
     out = tmp_path / "cut.h5"
-    mp = pytest.MonkeyPatch()
-    mp.setattr(api, "_put_checkpoint", interrupted_put)
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            warpdamp.run(_config(device, "subcycle"), str(out), progress=False)
-    finally:
-        mp.undo()
+    _run_stopped_in(device, out, api, "_put_checkpoint")
     assert "writing a checkpoint" in capsys.readouterr().err
     with h5py.File(out) as f:
         g = f["checkpoint"]
