@@ -155,6 +155,7 @@ def _shared_item(idx: wp.int32, val: wp.float64, write: wp.int32) -> wp.float64:
 
 _SHARED_I32 = _shared_buffer("int", 2 * ITEM_CAPACITY + 3 * MAX_CELL_PARTICLES)
 
+
 @wp.func_native(_SHARED_I32)
 def _shared_i32(idx: wp.int32, val: wp.int32, write: wp.int32) -> wp.int32:
     """The block's shared contact lists (as :func:`_shared_f64`)."""
@@ -273,7 +274,8 @@ def _group_split_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
     """The force (components 0-2) and torque (3-5) of ``v`` summed over this thread's group of ``lanes`` threads,
     the force in the group's lower half of lanes and the torque in its upper half (``lanes`` > 1; one lane holds
     both): the butterfly's first level trades halves, so that each later level moves three values, not six. The
-    half a lane does not hold is not a sum (NaN on the CPU's fibers). All 32 lanes of the warp must take part."""
+    other half of a lane's result repeats the half it holds (NaN on the CPU's fibers, so that a kernel that read it
+    fails its tests). All 32 lanes of the warp must take part."""
     ...
 
 
@@ -384,8 +386,9 @@ def _sh_set_vec(idx: wp.int32, v: wp.vec3d):
 
 #: doubles of the cell-motion table: two steps (alternating) of 4 RK stages of (w, w_d, theta_d, cos theta,
 #: sin theta)
-_KIN_ROW = wp.constant(5)
-_SHARED_KIN = _shared_buffer("double", 2 * 4 * 5)
+KIN_ROW = 5
+_KIN_ROW = wp.constant(KIN_ROW)
+_SHARED_KIN = _shared_buffer("double", 2 * 4 * KIN_ROW)
 
 
 @wp.func_native(_SHARED_KIN)

@@ -345,8 +345,6 @@ class SolverSubcycle:
         blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
         if layout is None:
             layout = "owner"
-        if layout not in ("items", "owner"):
-            raise ValueError(f"contact layout must be items or owner, got {layout!r}")
         if lanes is None:
             lanes = (8 if model.n_cells <= 160 else (4 if layout == "items" else 2)) if cuda else 1
         lanes = int(lanes) if blocks else 1
