@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|batchblocks|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -110,6 +110,16 @@ for what in "${@:-all}"; do
     # trip of the candidate loop for most particles against two at 8, and a register cap of 65536 / 448 per thread)
     for i in 1 2; do
       onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
+    done ;;
+  esac
+  case $what in
+  batchblocks)
+    # 16 cases at 2 lanes with 5 (the default), 4 and 3 blocks per SM, alternating: the launch bound's register cap
+    # (168 registers a thread at 5, with ~130 spill loads and stores; 222 and no spills at 4 and 3) against the blocks
+    # resident (660, 528, 396 block slots on 132 SMs for 1280 blocks)
+    for i in 1 2; do
+      bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
+        --variants 2:float64:16:owner:5,2:float64:16:owner:4,2:float64:16:owner:3
     done ;;
   esac
   case $what in
