@@ -26,7 +26,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
           pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None,
           profiler_window: bool = False, threads: int = 1, skin_radii: float | None = None,
-          list_steps: int | None = None):
+          list_steps: int | None = None, boundary: int = 0):
     import warp as wp
 
     import warpdamp
@@ -126,6 +126,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "fill_fraction": float(np.mean(__import__("warpdamp.api", fromlist=["x"]).fill_fractions(model, state))),
     }
     out["energy_closure"] = _fold_result(fold)
+    if boundary and coupling == "subcycle":
+        out.update(boundary_probe(solver, model, state, boundary, graph))
     if phase_clocks:
         # the particle launches' cycles per phase over the timed part (intervals and recorder samples), per step,
         # mean over the cells and of the slowest cell
@@ -137,6 +139,68 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         # the gap between launches is least for the block that finishes last: its least is the launch boundary
         out["phase_cycles_per_step_least_cell"] = dict(zip(CLOCK_PHASES, ck.min(axis=0).tolist()))
     return out
+
+
+def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
+    """What a launch of the particle kernel costs beyond its steps: ``n`` launches of zero steps (each block's start,
+    the cell's load and write-back, no stage; the state is unchanged) one after another, in one CUDA graph where the
+    device has graphs, then as many launches of a kernel that does nothing over the same blocks and threads: wall
+    microseconds per launch of each (``empty_launch_us``, ``noop_launch_us``), and whether the empty launches left
+    the particle state bitwise as it was (``empty_launch_keeps_state``)."""
+    import warp as wp
+
+    global _noop
+    if _noop is None:
+        _noop = _noop_kernel()
+    st = model.copy_state(state)
+    before = st.particle_q.numpy().copy(), st.particle_qd.numpy().copy(), st.particle_w.numpy().copy()
+    dev = model.device
+    noop_out = wp.zeros(model.n_cells * solver.block_dim, dtype=wp.int32, device=dev)
+
+    def empty():
+        solver._particles(st, 0)
+
+    def noop():
+        wp.launch(_noop, dim=(model.n_cells, solver.block_dim), inputs=[noop_out], block_dim=solver.block_dim,
+                  device=dev)
+
+    out = {}
+    for name, one in (("empty_launch_us", empty), ("noop_launch_us", noop)):
+        one()  # loaded outside any capture
+        wp.synchronize_device(dev)
+        if graph and dev.is_cuda:
+            with wp.ScopedCapture(device=dev) as capture:
+                for _ in range(n):
+                    one()
+            wp.capture_launch(capture.graph)  # its first replay untimed
+            wp.synchronize_device(dev)
+            t0 = time.perf_counter()
+            wp.capture_launch(capture.graph)
+        else:
+            t0 = time.perf_counter()
+            for _ in range(n):
+                one()
+        wp.synchronize_device(dev)
+        out[name] = (time.perf_counter() - t0) / n * 1e6
+    after = st.particle_q.numpy(), st.particle_qd.numpy(), st.particle_w.numpy()
+    out["empty_launch_keeps_state"] = all(np.array_equal(x, y) for x, y in zip(before, after))
+    out["boundary_launches"] = int(n)
+    return out
+
+
+def _noop_kernel():
+    import warp as wp
+
+    @wp.kernel
+    def noop(out: wp.array(dtype=wp.int32)):
+        c, t = wp.tid()
+        if c < 0:  # never: a kernel that does nothing but run its blocks
+            out[t] = 1
+
+    return noop
+
+
+_noop = None
 
 
 def _timed_closure(model, blocks):
@@ -260,6 +324,10 @@ def main(argv=None):
                         "solver's)")
     p.add_argument("--list-steps", type=int, help="steps between contact-list rebuilds (default: the solver's)")
     p.add_argument("--json", help="append the result as a JSON line to this file")
+    p.add_argument("--boundary", type=int, default=0, metavar="N",
+                   help="subcycled runs: also time N launches of the particle kernel with no steps, and N of a kernel "
+                        "that does nothing over the same blocks (one CUDA graph each): a launch's cost beyond its "
+                        "steps")
     p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT[:MINBLOCKS]][,...] "
@@ -279,7 +347,8 @@ def main(argv=None):
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
                              layout=rest[0] if rest and rest[0] else None,
                              profiler_window=a.profiler_window, threads=a.threads,
-                             skin_radii=a.skin_radii, list_steps=a.list_steps))
+                             skin_radii=a.skin_radii, list_steps=a.list_steps,
+                             **({"boundary": a.boundary} if a.boundary else {})))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
               coupling=a.coupling,
@@ -287,7 +356,7 @@ def main(argv=None):
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
               phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout,
               profiler_window=a.profiler_window, threads=a.threads, skin_radii=a.skin_radii,
-              list_steps=a.list_steps)
+              list_steps=a.list_steps, **({"boundary": a.boundary} if a.boundary else {}))
     _report(a, r)
     return 0
 
@@ -321,6 +390,11 @@ def _report(a, r):
                   f"{r['phase_cycles_per_step']['gap [ns]']:.0f}, least "
                   f"{r['phase_cycles_per_step_least_cell']['gap [ns]']:.0f}, most "
                   f"{r['phase_cycles_per_step_worst_cell']['gap [ns]']:.0f}")
+    if "empty_launch_us" in r:
+        print(f"  a launch beyond its steps ({r['boundary_launches']} in a row): {r['empty_launch_us']:.2f} us with "
+              f"no steps (start, load, write-back; state " + ("unchanged" if r["empty_launch_keeps_state"] else
+                                                                  "CHANGED") +
+              f"), {r['noop_launch_us']:.2f} us for a kernel that does nothing over the same blocks")
     sys.stdout.flush()
     if a.json:
         with open(a.json, "a") as f:

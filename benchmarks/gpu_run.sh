@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|batchblocks|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -60,7 +60,7 @@ cudaclose() {
 }
 # the short targets' timing (micro, nano): VARIANTS on a bed after a 20 ms settle and 20 ms of drive, 20 ms timed
 #   onecase VARIANTS
-onecase() { bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 --variants "$1"; }
+onecase() { bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 --variants "$@"; }
 # the ad73888 baseline (before the one-launch interval and sample), one case, where staged
 base_ad73888() {
   if [ -d /tmp/wdb_b_ad73888 ]; then
@@ -111,6 +111,14 @@ for what in "${@:-all}"; do
     for i in 1 2; do
       onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
     done ;;
+  esac
+  case $what in
+  boundary)
+    # what a launch costs beyond its steps: 2000 launches of the particle kernel with no steps (start, load,
+    # write-back), then of a kernel that does nothing over the same blocks, each one CUDA graph, after the usual
+    # one-case timing (the ~18 us an interval outside the blocks' clocked work on 2026-12-24: the kernel's own
+    # boundary, or the blocks' start and end?)
+    onecase 8:float64:1:owner --boundary 2000 ;;
   esac
   case $what in
   batchblocks)

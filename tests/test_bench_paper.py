@@ -73,3 +73,18 @@ def test_one_rebuild_per_interval_at_twice_the_skin_times_the_same_run(device):
         assert alt["energy_closure"] == base["energy_closure"]
     else:
         assert alt["energy_closure"] == pytest.approx(base["energy_closure"], rel=1e-6, abs=1e-12)
+
+
+def test_the_launch_boundary_probe_times_launches_that_change_nothing(device):
+    """``--boundary N``: N launches of the particle kernel with no steps (each block loads its cell and writes it
+    back) must leave the particle state bitwise as it was, on a copy of the timed state (the timing's own closure
+    is that of the run without the probe); both per-launch times are positive."""
+    bench = _bench_module().bench
+    kw = dict(settle=0.002, pre_drive=0.001, coupling="subcycle", block_rows=10)
+    base = bench(device, 6, 1, 0.0004, **kw)
+    probed = bench(device, 6, 1, 0.0004, boundary=5, **kw)
+    assert "empty_launch_us" not in base and probed["boundary_launches"] == 5
+    assert probed["empty_launch_keeps_state"] is True
+    assert probed["empty_launch_us"] > 0.0 and probed["noop_launch_us"] > 0.0
+    if device == "cpu":
+        assert probed["energy_closure"] == base["energy_closure"]
