@@ -13,6 +13,7 @@ first (kernel compilation and graph capture excluded).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import platform
 import sys
@@ -149,9 +150,7 @@ def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
     the particle state bitwise as it was (``empty_launch_keeps_state``)."""
     import warp as wp
 
-    global _noop
-    if _noop is None:
-        _noop = _noop_kernel()
+    noop_kernel = _noop_kernel()
     st = model.copy_state(state)
     before = st.particle_q.numpy().copy(), st.particle_qd.numpy().copy(), st.particle_w.numpy().copy()
     dev = model.device
@@ -161,7 +160,7 @@ def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
         solver._particles(st, 0)
 
     def noop():
-        wp.launch(_noop, dim=(model.n_cells, solver.block_dim), inputs=[noop_out], block_dim=solver.block_dim,
+        wp.launch(noop_kernel, dim=(model.n_cells, solver.block_dim), inputs=[noop_out], block_dim=solver.block_dim,
                   device=dev)
 
     out = {}
@@ -188,7 +187,9 @@ def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
     return out
 
 
+@functools.cache
 def _noop_kernel():
+    """A kernel that does nothing but run its blocks (made once, on first use: this script imports Warp late)."""
     import warp as wp
 
     @wp.kernel
@@ -198,9 +199,6 @@ def _noop_kernel():
             out[t] = 1
 
     return noop
-
-
-_noop = None
 
 
 def _timed_closure(model, blocks):

@@ -106,8 +106,8 @@ for what in "${@:-all}"; do
   esac
   case $what in
   lanes)
-    # one case in the owner layout at 8, 16 and 4 threads per particle, alternating (16 lanes: 448 threads, one
-    # trip of the candidate loop for most particles against two at 8, and a register cap of 65536 / 448 per thread)
+    # one case in the owner layout at 8, 16 and 4 threads per particle, alternating (a settled bed's particle has ~5
+    # candidates: one loop trip at 8 and 16 lanes, two at 4; 16 lanes: 448 threads, a register cap of 65536 / 448)
     for i in 1 2; do
       onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
     done ;;
