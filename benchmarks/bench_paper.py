@@ -139,7 +139,49 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         out["phase_cycles_per_step_worst_cell"] = dict(zip(CLOCK_PHASES, ck.max(axis=0).tolist()))
         # the gap between launches is least for the block that finishes last: its least is the launch boundary
         out["phase_cycles_per_step_least_cell"] = dict(zip(CLOCK_PHASES, ck.min(axis=0).tolist()))
+        out.update(launch_timeline(solver.clock.numpy()[: model.n_cells]))
     return out
+
+
+def launch_timeline(clock: np.ndarray) -> dict:
+    """The phase clocks' timeline (the global timer at each cell block's entry and exit of its last
+    ``TIMELINE_LAUNCHES`` launches) read launch by launch, ns: the launch's period (its first entry to the next
+    launch's first entry), its boundary (its last exit to the next launch's first entry: the kernel's end and the
+    next launch's start), the spread of its blocks' entries (last entry less first), its blocks' mean and longest
+    span (entry to exit), and its critical span (first entry to last exit) less the mean span (what the launch
+    loses to its slowest block, the close it runs and the entries' spread); medians over the launches, each but the
+    last (whose period is unknown), without the sample launches (an eval-only launch: its blocks' mean span under
+    half the median). Also how many distinct cells finished a launch last, and the most frequent one's share."""
+    from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
+
+    counts = clock[:, LAUNCH_COUNT_COLUMN]
+    n = int(counts.min())
+    if n < 3 or not np.all(counts == n):
+        return {}
+    k = np.arange(max(0, n - TIMELINE_LAUNCHES), n)
+    cols = TIMELINE_COLUMN + 2 * (k % TIMELINE_LAUNCHES)
+    entry, exit_ = clock[:, cols].astype(np.float64), clock[:, cols + 1].astype(np.float64)
+    if not exit_.any():  # the CPU's (no global timer)
+        return {}
+    span = exit_ - entry
+    first = entry.min(axis=0)
+    last_exit = exit_.max(axis=0)
+    mean_span = span.mean(axis=0)
+    keep = mean_span[:-1] > 0.5 * np.median(mean_span)
+    period = (first[1:] - first[:-1])[keep]
+    rows = {
+        "period": period,
+        "boundary": (first[1:] - last_exit[:-1])[keep],
+        "entry spread": (entry.max(axis=0) - first)[:-1][keep],
+        "mean span": mean_span[:-1][keep],
+        "longest span": span.max(axis=0)[:-1][keep],
+        "critical less mean span": (last_exit - first - mean_span)[:-1][keep],
+    }
+    lastcell = exit_.argmax(axis=0)[:-1][keep]
+    share = np.bincount(lastcell).max() / max(len(lastcell), 1)
+    return {"timeline_launches": int(keep.sum()),
+            "timeline_ns": {key: float(np.median(v)) for key, v in rows.items()},
+            "timeline_last_cells": int(len(np.unique(lastcell))), "timeline_last_cell_share": float(share)}
 
 
 def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
@@ -388,6 +430,10 @@ def _report(a, r):
                   f"{r['phase_cycles_per_step']['gap [ns]']:.0f}, least "
                   f"{r['phase_cycles_per_step_least_cell']['gap [ns]']:.0f}, most "
                   f"{r['phase_cycles_per_step_worst_cell']['gap [ns]']:.0f}")
+    if "timeline_ns" in r:
+        print(f"  launch timeline, median ns over {r['timeline_launches']} launches: " + ", ".join(
+            f"{k} {v:.0f}" for k, v in r["timeline_ns"].items()) + f"; {r['timeline_last_cells']} distinct cells "
+            f"finished last, the most frequent {100 * r['timeline_last_cell_share']:.0f} % of the launches")
     if "empty_launch_us" in r:
         print(f"  a launch beyond its steps ({r['boundary_launches']} in a row): {r['empty_launch_us']:.2f} us with "
               f"no steps (start, load, write-back; state " + ("unchanged" if r["empty_launch_keeps_state"] else

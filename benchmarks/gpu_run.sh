@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|batch1|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -110,6 +110,26 @@ for what in "${@:-all}"; do
     # candidates: one loop trip at 8 and 16 lanes, two at 4; 16 lanes: 448 threads, a register cap of 65536 / 448)
     for i in 1 2; do
       onecase 8:float64:1:owner,16:float64:1:owner,4:float64:1:owner
+    done ;;
+  esac
+  case $what in
+  timeline)
+    # the phase clocks' timeline, one case at 10 and 20 steps: each launch's period, its boundary (its last block's
+    # exit to the next launch's first entry), its blocks' entry spread and spans (mean and longest): does the ~18 us
+    # an interval outside the blocks' mean work lie in the launch's end and start or in its slowest cell?
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
+      --variants 8:float64:1:owner
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
+      --variants 8:float64:1:owner ;;
+  esac
+  case $what in
+  batch1)
+    # 16 cases at one lane a particle (a warp a cell: 1280 blocks of 32 threads, one wave at 10 blocks per SM, 168
+    # registers and ~77 spill loads and stores; 216 and no spills at 8 blocks, 9 fit by registers) against the
+    # default 2 lanes at 5 blocks per SM (two waves), alternating
+    for i in 1 2; do
+      bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
+        --variants 2:float64:16:owner:5,1:float64:16:owner:10,1:float64:16:owner:8
     done ;;
   esac
   case $what in

@@ -75,14 +75,16 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--threads", type=int, default=224, help="block threads (the launch bound), default 224")
     ap.add_argument("--min-blocks", type=int, default=1, help="resident blocks per SM of the launch bound")
-    ap.add_argument("--lanes", type=int, default=8, help="threads per particle (2 or more), default 8")
+    ap.add_argument("--lanes", type=int, default=8,
+                    help="threads per particle, default 8 (1: no butterfly to find the stage by, the build's registers "
+                    "only)")
     ap.add_argument("--precision", default="float64", choices=("float64", "float32"),
                     help="the contact law's precision (float32: kernels/contact_f32.py), default float64")
     ap.add_argument("--out", default=None, help="folder for the build and k.sass (default: a temporary one)")
     ap.add_argument("--cuobjdump", default=None, help="path of cuobjdump")
     args = ap.parse_args(argv)
-    if args.lanes < 2 or args.threads % args.lanes:
-        raise SystemExit("error: --lanes must be 2 or more and divide --threads")
+    if args.lanes < 1 or args.threads % args.lanes:
+        raise SystemExit("error: --lanes must be 1 or more and divide --threads")
     tool = find_cuobjdump(args.cuobjdump)
 
     import warp as wp
@@ -103,8 +105,6 @@ def main(argv=None) -> int:
     res = subprocess.run([tool, "-res-usage", cubin], capture_output=True, text=True, env=env, check=True).stdout
     with open(os.path.join(out, "k.sass"), "w") as fh:
         fh.write(sass)
-    stage = stage_instructions(sass)
-    ops = opcode_counts(stage)
     usage = re.search(r"REG:(\d+) STACK:(\d+) SHARED:(\d+)", res)
     local = sum(1 for m in map(_LINE.match, sass.splitlines()) if m and re.search(r"\b(LDL|STL)\b", m.group(2)))
     print(f"owner layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
@@ -112,6 +112,11 @@ def main(argv=None) -> int:
     if usage:
         print(f"registers {usage.group(1)}, stack {usage.group(2)} B, static shared {usage.group(3)} B, "
               f"LDL/STL in the kernel {local}")
+    if args.lanes == 1:
+        print(f"SASS: {os.path.join(out, 'k.sass')}")
+        return 0
+    stage = stage_instructions(sass)
+    ops = opcode_counts(stage)
     print(f"stage instructions {len(stage)} (static)")
     print("  " + " ".join(f"{k}:{v}" for k, v in ops.most_common()))
     print(f"SASS: {os.path.join(out, 'k.sass')}")

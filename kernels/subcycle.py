@@ -366,9 +366,16 @@ def _globaltimer() -> wp.int64:
 #: "stage items"; its "stage sums" stay 0. On the CPU every column stays 0.
 CLOCK_PHASES = ("start", "load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total",
                 "gap [ns]")
+#: launches of a cell block whose global-timer entry and exit the phase clocks keep (a ring: the last ones)
+TIMELINE_LAUNCHES = 64
 #: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
-#: gap's bookkeeping)
-CLOCK_COLUMNS = len(CLOCK_PHASES) + 1
+#: gap's bookkeeping), the block's launch count, and the timeline: the global timer at the entry and at the exit of
+#: its launch ``n`` [ns] in columns ``TIMELINE_COLUMN + 2 * (n % TIMELINE_LAUNCHES)`` and the one after (each
+#: launch's spread over its blocks, its boundary to the next: ``bench_paper.py --phase-clocks``). On the CPU the
+#: launch count counts, every other column stays 0.
+LAUNCH_COUNT_COLUMN = len(CLOCK_PHASES) + 1
+TIMELINE_COLUMN = LAUNCH_COUNT_COLUMN + 1
+CLOCK_COLUMNS = TIMELINE_COLUMN + 2 * TIMELINE_LAUNCHES
 
 
 @wp.func
@@ -1647,7 +1654,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     g_prev = clock_out[c, 9]
                     if g_prev > wp.int64(0):
                         clock_out[c, 8] = clock_out[c, 8] + (g_entry - g_prev)
-                    clock_out[c, 9] = _globaltimer()
+                    g_exit = _globaltimer()
+                    clock_out[c, 9] = g_exit
+                    n_launch = clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)]
+                    slot = wp.static(TIMELINE_COLUMN) + 2 * wp.int32(n_launch % wp.int64(wp.static(TIMELINE_LAUNCHES)))
+                    clock_out[c, slot] = g_entry
+                    clock_out[c, slot + 1] = g_exit
+                    clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)] = n_launch + wp.int64(1)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",
                                    module_options={"enable_backward": False, "max_unroll": 0})

@@ -88,3 +88,41 @@ def test_the_launch_boundary_probe_times_launches_that_change_nothing(device):
     assert probed["empty_launch_us"] > 0.0 and probed["noop_launch_us"] > 0.0
     if device == "cpu":
         assert probed["energy_closure"] == base["energy_closure"]
+
+
+def test_the_launch_timeline_reads_its_ring_launch_by_launch():
+    """``launch_timeline`` on a made-up clock table of 3 cells and 70 launches (the ring wrapped): entries 0, 10 and
+    20 ns after the launch's first, spans 500, 600 and 700 ns, launch k's first entry 1000 + 10 k ns after launch
+    k - 1's, and launch 60 a sample launch (10 ns spans), which is left out. The medians are those of the kept
+    launches 6-68 (the ring's 64 but the last, less the sample launch): the period's 1000 + 10 * 37.5, the
+    boundary 280 ns less, the entries' spread 20, the mean span 600, the longest 700, and the critical span less
+    the mean 120; cell 2 finishes every launch last. A ring read in slot order, not launch order, shifts the
+    period's median."""
+    from warpdamp.kernels.subcycle import CLOCK_COLUMNS, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
+
+    n = 70
+    ck = np.zeros((3, CLOCK_COLUMNS), dtype=np.int64)
+    ck[:, LAUNCH_COUNT_COLUMN] = n
+    start = 10_000
+    for k in range(n):
+        if k:
+            start += 1000 + 10 * k
+        col = TIMELINE_COLUMN + 2 * (k % TIMELINE_LAUNCHES)
+        for c, (off, span) in enumerate(zip((0, 10, 20), (500, 600, 700))):
+            ck[c, col] = start + off
+            ck[c, col + 1] = start + off + (10 if k == 60 else span)
+    t = _bench_module().launch_timeline(ck)
+    assert t["timeline_launches"] == 62
+    ns = t["timeline_ns"]
+    assert ns["period"] == pytest.approx(1000 + 10 * 37.5)
+    assert ns["boundary"] == pytest.approx(1000 + 10 * 37.5 - 720)
+    assert ns["entry spread"] == 20 and ns["mean span"] == 600 and ns["longest span"] == 700
+    assert ns["critical less mean span"] == 120
+    assert t["timeline_last_cells"] == 1 and t["timeline_last_cell_share"] == 1.0
+    # cells whose launch counts differ (a table of several solvers, or a cut run) give no timeline, nor a table
+    # whose timer read 0 (the CPU's)
+    ck[0, LAUNCH_COUNT_COLUMN] = n - 1
+    assert _bench_module().launch_timeline(ck) == {}
+    ck[0, LAUNCH_COUNT_COLUMN] = n
+    ck[:, TIMELINE_COLUMN:] = 0
+    assert _bench_module().launch_timeline(ck) == {}

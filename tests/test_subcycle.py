@@ -602,9 +602,10 @@ def test_a_dropped_state_cannot_hand_its_prepared_predictor_to_a_new_one(device)
 def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(device, tmp_path):
     """The profiling build (``phase_clocks``: thread 0's cycles per phase, the global timer's gap between launches)
     changes no value of the run: bitwise the same particle, modal and ledger state on the CPU (where its clocks read
-    0 and its table stays zero), within the lanes' round-off on CUDA (where the start, total and gap columns count
-    up and the gap's bookkeeping holds the last exit). Its CUDA build compiles for sm_90 with NVRTC here."""
-    from warpdamp.kernels.subcycle import CLOCK_COLUMNS, CLOCK_PHASES, subcycle_particles_kernel
+    0 and only its launch count counts), within the lanes' round-off on CUDA (where the start, total and gap columns
+    count up, the gap's bookkeeping holds the last exit and the timeline each block's entries and exits). Its CUDA build compiles for sm_90 with NVRTC here."""
+    from warpdamp.kernels.subcycle import (CLOCK_COLUMNS, CLOCK_PHASES, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN,
+                                           TIMELINE_LAUNCHES, subcycle_particles_kernel)
 
     model, st = _settled(device=device)
     a, b = model.copy_state(st), model.copy_state(st)
@@ -613,13 +614,20 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
     clocked.step(b, 200)
     _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd", "energy"), device)
     ck = clocked.clock.numpy()
-    assert ck.shape == (model.n_cells, CLOCK_COLUMNS) and len(CLOCK_PHASES) == CLOCK_COLUMNS - 1
+    assert ck.shape == (model.n_cells, CLOCK_COLUMNS) and TIMELINE_COLUMN == len(CLOCK_PHASES) + 2
+    # every cell block counts its launches: the 40 intervals and the initialization's load (its evaluation, before
+    # the cell predictor holds the state, is the reference's, not this kernel's)
+    assert np.all(ck[:, LAUNCH_COUNT_COLUMN] == 41)
     if device == "cpu":
-        assert not ck.any()
+        assert not np.delete(ck, LAUNCH_COUNT_COLUMN, axis=1).any()
     else:
         total, gap = CLOCK_PHASES.index("total"), CLOCK_PHASES.index("gap [ns]")
         assert np.all(ck[:, total] > ck[:, CLOCK_PHASES.index("start")]) and np.all(ck[:, gap] > 0)
-        assert np.all(ck[:, -1] > 0)
+        assert np.all(ck[:, len(CLOCK_PHASES)] > 0)
+        # the timeline's ring holds the last launches, each block's exit after its entry, launch after launch
+        entry = ck[:, TIMELINE_COLUMN::2][:, :TIMELINE_LAUNCHES]
+        exit_ = ck[:, TIMELINE_COLUMN + 1::2][:, :TIMELINE_LAUNCHES]
+        assert np.all(entry > 0) and np.all(exit_ >= entry)
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
     assert len(_sm90_cubins(kernel, 224, tmp_path)) == 1
