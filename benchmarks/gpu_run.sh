@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|batch1|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -131,6 +131,13 @@ for what in "${@:-all}"; do
       bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
         --variants 2:float64:16:owner:5,1:float64:16:owner:10,1:float64:16:owner:8
     done ;;
+  esac
+  case $what in
+  batchsizes)
+    # one lane against two by batch size: one case (the 8-lane default), 16 cases at one lane (10 blocks per SM),
+    # then 4, 8 and 32 cases at two lanes (5 blocks per SM) and one (10), one process
+    T=${T1:-200} bench --balls 28 --settle 0.01 --pre-drive 0.005 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,1:float64:16:owner:10,2:float64:4:owner:5,1:float64:4:owner:10,2:float64:8:owner:5,1:float64:8:owner:10,2:float64:32:owner:5,1:float64:32:owner:10 ;;
   esac
   case $what in
   boundary)

@@ -624,10 +624,12 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         total, gap = CLOCK_PHASES.index("total"), CLOCK_PHASES.index("gap [ns]")
         assert np.all(ck[:, total] > ck[:, CLOCK_PHASES.index("start")]) and np.all(ck[:, gap] > 0)
         assert np.all(ck[:, len(CLOCK_PHASES)] > 0)
-        # the timeline's ring holds the last launches, each block's exit after its entry, launch after launch
-        entry = ck[:, TIMELINE_COLUMN::2][:, :TIMELINE_LAUNCHES]
-        exit_ = ck[:, TIMELINE_COLUMN + 1::2][:, :TIMELINE_LAUNCHES]
-        assert np.all(entry > 0) and np.all(exit_ >= entry)
+        # the timeline's ring holds the 41 launches in its first slots (the rest empty), each block's exit after its
+        # entry and before its next entry
+        assert 41 < TIMELINE_LAUNCHES
+        entry, exit_ = ck[:, TIMELINE_COLUMN::2], ck[:, TIMELINE_COLUMN + 1::2]
+        assert np.all(entry[:, :41] > 0) and np.all(exit_[:, :41] >= entry[:, :41])
+        assert np.all(entry[:, 1:41] > exit_[:, :40]) and not entry[:, 41:].any()
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
     assert len(_sm90_cubins(kernel, 224, tmp_path)) == 1
