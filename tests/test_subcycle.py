@@ -200,6 +200,21 @@ def test_float32_contact_law_in_the_subcycled_kernel(device, lanes):
         SolverSubcycle(model, contact_precision="half")
 
 
+def test_the_default_lanes_take_one_lane_a_particle_where_two_lanes_would_take_two_waves():
+    """``default_lanes`` on a card of 132 SMs (an H100 or H200): 8 lanes for one or two cases of the paper's 80
+    cells; in the owner layout 2 while the 64-thread blocks of 28 balls (5 per SM: 660) hold every cell and case
+    block (4 and 8 cases: 324 and 648), 1 beyond (16 cases: 1296, one wave at 10 blocks per SM); 4 in the item
+    layout; fewer cases at 2 lanes where a cell's 48 particles take 128-thread blocks (2 per SM); 1 on the CPU."""
+    from warpdamp.solver import default_lanes
+
+    assert default_lanes(80, 1, 28, "owner", 132) == 8 and default_lanes(160, 2, 28, "owner", 132) == 8
+    assert default_lanes(320, 4, 28, "owner", 132) == 2 and default_lanes(640, 8, 28, "owner", 132) == 2
+    assert default_lanes(1280, 16, 28, "owner", 132) == 1 and default_lanes(659, 2, 28, "owner", 132) == 1
+    assert default_lanes(1280, 16, 28, "items", 132) == 4
+    assert default_lanes(240, 3, 48, "owner", 132) == 2 and default_lanes(320, 4, 48, "owner", 132) == 1
+    assert default_lanes(80, 1, 28, "owner", 0) == 1
+
+
 @pytest.mark.parametrize("layout", ["items", "owner"])
 @pytest.mark.parametrize("lanes", [1, 4, 8, 16])
 def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):

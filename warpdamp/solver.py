@@ -262,6 +262,37 @@ def ledger_quadrature(omega, zeta, interval: float) -> np.ndarray:
     return np.concatenate([prop, nodes], axis=-1)
 
 
+def default_lanes(n_cells: int, n_cases: int, max_count: int, layout: str, sm_count: int) -> int:
+    """The subcycled solver's default threads per particle for ``n_cells`` cells of up to ``max_count`` particles
+    in ``n_cases`` cases on a device of ``sm_count`` SMs (0: the CPU, one). 8 for up to 160 cells; else 4 in the
+    item layout; in the owner layout 2 while its blocks and the cases' close blocks fit one wave at the
+    default launch bound (5 blocks of 64 threads per SM for 28 particles), else 1: a warp a cell, twice the blocks
+    per SM (16 cases of the paper's 80 cells: one wave of 1296 blocks on an H200's 132 SMs, 20 % faster than
+    two waves at 2 lanes; benchmarks/RESULTS.md)."""
+    if sm_count <= 0:
+        return 1
+    if n_cells <= 160:
+        return 8
+    if layout == "items":
+        return 4
+    if n_cells + n_cases <= sm_count * _resident_blocks(_block_threads(max_count, 2), layout):
+        return 2
+    return 1
+
+
+def _block_threads(max_count: int, lanes: int) -> int:
+    """The subcycled kernel's launch bound in threads for cells of up to ``max_count`` particles at ``lanes``
+    threads each (whole warps, rounded up to a power of two)."""
+    dim = -(-max(max_count, 1) * lanes // 32) * 32
+    return next(b for b in (32, 64, 128, 256, 512) if b >= dim)
+
+
+def _resident_blocks(threads: int, layout: str) -> int:
+    """Blocks of ``threads`` per SM that the subcycled kernel's default launch bound keeps resident where the cells
+    do not fit one block per SM: 320 threads in the owner layout (168 registers each), 512 in the item layout."""
+    return max(1, (512 if layout == "items" else 320) // threads)
+
+
 class SolverSubcycle:
     """Subcycled coupling (an option; :class:`SolverRK4` is the reference): the beam is advanced exactly
     once every ``n_sub`` particle steps under the interval-mean cell loads, and the particles take
@@ -274,8 +305,8 @@ class SolverSubcycle:
         model: the model (all cases of kind beam)
         n_sub: particle steps per coupling interval
         lanes: threads per particle on CUDA, a power of two up to 32, which test its contact candidates at a
-            list rebuild and set the block size, ``lanes`` threads per particle (default: 8 for up to 160
-            cells, else 2 in the owner layout and 4 in the item layout; measured on an H200, see
+            list rebuild and set the block size, ``lanes`` threads per particle (default: :func:`default_lanes`,
+            8 for one or two cases of the paper's 80 cells, 2 or 1 for batches; measured on an H200, see
             benchmarks/RESULTS.md); 1 on the CPU
         use_graph: on CUDA, replay the intervals between recorder samples as one CUDA graph
         skin: contact-list skin [m] (default: a tenth of the smallest particle radius, a fifth in the item
@@ -285,9 +316,10 @@ class SolverSubcycle:
             balls at 10 steps per interval
         min_blocks: on CUDA, thread blocks to keep resident per SM (the kernel's launch bound; more blocks
             means fewer registers per thread). Default: 1 while the cells fit one wave of blocks, else as
-            320 // (block size) in the owner layout (5 blocks of 64 threads: the best of the three 16-case
-            packings measured on an H200; the compiler holds that launch bound to 168 registers per thread, with
-            spills, see benchmarks/RESULTS.md) and 512 // (block size) in the item layout (128 registers).
+            320 // (block size) in the owner layout (10 blocks of 32 threads at 1 lane, 5 of 64 at 2: the best
+            16-case packings measured on an H200; the compiler holds either launch bound to 168 registers per
+            thread, with spills, see benchmarks/RESULTS.md) and 512 // (block size) in the item layout (128
+            registers).
         contact_precision: "float64" (default) or "float32" for the contact law (overlaps, gaps and
             relative velocities stay float64; benchmarks/RESULTS.md gives the measured agreement)
         phase_clocks: profiling build of the particle kernel that sums each cell's cycles per phase into
@@ -346,7 +378,8 @@ class SolverSubcycle:
         if layout is None:
             layout = "owner"
         if lanes is None:
-            lanes = (8 if model.n_cells <= 160 else (4 if layout == "items" else 2)) if cuda else 1
+            lanes = default_lanes(model.n_cells, model.n_cases, max_count, layout,
+                                  model.device.sm_count if cuda else 0)
         lanes = int(lanes) if blocks else 1
         if lanes < 1 or lanes > 32 or lanes & (lanes - 1):
             raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes}")
@@ -355,11 +388,10 @@ class SolverSubcycle:
             lanes //= 2
         self.lanes = lanes
         self.block_dim = 1 if not blocks else -(-max(max_count, 1) * lanes // 32) * 32
-        self.max_threads = next(b for b in (32, 64, 128, 256, 512) if b >= self.block_dim)
+        self.max_threads = _block_threads(max_count, lanes) if blocks else 32
         if min_blocks is None:
             sms = model.device.sm_count if cuda else 0
-            per_sm = 512 if layout == "items" else 320  # threads resident per SM (owner: 168 registers each)
-            min_blocks = 1 if model.n_cells <= sms or not cuda else max(1, per_sm // self.max_threads)
+            min_blocks = 1 if model.n_cells <= sms or not cuda else _resident_blocks(self.max_threads, layout)
         self.min_blocks = int(min_blocks)
         # one-thread blocks (the CPU) evaluate each pair once in the owner layout with the float64 law
         self.serial = layout == "owner" and self.block_dim == 1 and contact_precision == "float64" and law is None
