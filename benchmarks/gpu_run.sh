@@ -134,10 +134,11 @@ for what in "${@:-all}"; do
   esac
   case $what in
   batchsizes)
-    # one lane against two by batch size: one case (the 8-lane default), 16 cases at one lane (10 blocks per SM),
-    # then 4, 8 and 32 cases at two lanes (5 blocks per SM) and one (10), one process
-    T=${T1:-200} bench --balls 28 --settle 0.01 --pre-drive 0.005 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 8:float64:1:owner,1:float64:16:owner:10,2:float64:4:owner:5,1:float64:4:owner:10,2:float64:8:owner:5,1:float64:8:owner:10,2:float64:32:owner:5,1:float64:32:owner:10 ;;
+    # one lane against two by batch size: one case (the 8-lane default), 16 cases at one lane (10 blocks per SM)
+    # in float64 and with the float32 law, then 4, 8 and 32 cases at two lanes (5 blocks per SM) and one (10), one
+    # process (~4 builds)
+    T=${T1:-240} bench --balls 28 --settle 0.01 --pre-drive 0.005 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 8:float64:1:owner,1:float64:16:owner:10,1:float32:16:owner:10,2:float64:4:owner:5,1:float64:4:owner:10,2:float64:8:owner:5,1:float64:8:owner:10,2:float64:32:owner:5,1:float64:32:owner:10 ;;
   esac
   case $what in
   boundary)
