@@ -61,6 +61,12 @@ cudaclose() {
 # the short targets' timing (micro, nano): VARIANTS on a bed after a 20 ms settle and 20 ms of drive, 20 ms timed
 #   onecase VARIANTS
 onecase() { bench --balls 28 --settle 0.02 --pre-drive 0.02 --sim-time 0.02 --subcycle-steps 10 --variants "$@"; }
+# 16-case variants in one process, twice (alternating):  batch16 VARIANTS
+batch16() {
+  for i in 1 2; do
+    bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 --variants "$1"
+  done
+}
 # the ad73888 baseline (before the one-launch interval and sample), one case, where staged
 base_ad73888() {
   if [ -d /tmp/wdb_b_ad73888 ]; then
@@ -125,12 +131,9 @@ for what in "${@:-all}"; do
   case $what in
   batch1)
     # 16 cases at one lane a particle (a warp a cell: 1280 blocks of 32 threads, one wave at 10 blocks per SM, 168
-    # registers and ~77 spill loads and stores; 216 and no spills at 8 blocks, 9 fit by registers) against the
-    # default 2 lanes at 5 blocks per SM (two waves), alternating
-    for i in 1 2; do
-      bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-        --variants 2:float64:16:owner:5,1:float64:16:owner:10,1:float64:16:owner:8
-    done ;;
+    # registers and ~77 spill loads and stores) against 2 lanes at 5 blocks per SM (two waves), alternating (the
+    # 8-block build, 216 registers and no spills, did not get to run inside T's 120 s on 2026-12-24)
+    batch16 2:float64:16:owner:5,1:float64:16:owner:10 ;;
   esac
   case $what in
   batchsizes)
@@ -144,8 +147,8 @@ for what in "${@:-all}"; do
   boundary)
     # what a launch costs beyond its steps: 2000 launches of the particle kernel with no steps (start, load,
     # write-back), then of a kernel that does nothing over the same blocks, each one CUDA graph, after the usual
-    # one-case timing (the ~18 us an interval outside the blocks' clocked work on 2026-12-24: the kernel's own
-    # boundary, or the blocks' start and end?)
+    # one-case timing (2026-12-24: 9.18 us an empty launch, 1.11 a do-nothing one; the launch timeline puts the
+    # boundary between two intervals at ~3.3 us)
     onecase 8:float64:1:owner --boundary 2000 ;;
   esac
   case $what in
@@ -153,10 +156,7 @@ for what in "${@:-all}"; do
     # 16 cases at 2 lanes with 5 (the default), 4 and 3 blocks per SM, alternating: the launch bound's register cap
     # (168 registers a thread at 5, with ~130 spill loads and stores; 222 and no spills at 4 and 3) against the blocks
     # resident (660, 528, 396 block slots on 132 SMs for 1280 blocks)
-    for i in 1 2; do
-      bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-        --variants 2:float64:16:owner:5,2:float64:16:owner:4,2:float64:16:owner:3
-    done ;;
+    batch16 2:float64:16:owner:5,2:float64:16:owner:4,2:float64:16:owner:3 ;;
   esac
   case $what in
   clockstest)

@@ -618,7 +618,8 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
     """The profiling build (``phase_clocks``: thread 0's cycles per phase, the global timer's gap between launches)
     changes no value of the run: bitwise the same particle, modal and ledger state on the CPU (where its clocks read
     0 and only its launch count counts), within the lanes' round-off on CUDA (where the start, total and gap columns
-    count up, the gap's bookkeeping holds the last exit and the timeline each block's entries and exits). Its CUDA build compiles for sm_90 with NVRTC here."""
+    count up, the gap's bookkeeping holds the last exit and the timeline each block's entries and exits). Its CUDA
+    build compiles for sm_90 with NVRTC here."""
     from warpdamp.kernels.subcycle import (CLOCK_COLUMNS, CLOCK_PHASES, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN,
                                            TIMELINE_LAUNCHES, subcycle_particles_kernel)
 

@@ -280,10 +280,16 @@ def default_lanes(n_cells: int, n_cases: int, max_count: int, layout: str, sm_co
     return 1
 
 
+def _block_dim(max_count: int, lanes: int) -> int:
+    """The subcycled kernel's block size for cells of up to ``max_count`` particles at ``lanes`` threads each:
+    whole warps."""
+    return -(-max(max_count, 1) * lanes // 32) * 32
+
+
 def _block_threads(max_count: int, lanes: int) -> int:
     """The subcycled kernel's launch bound in threads for cells of up to ``max_count`` particles at ``lanes``
-    threads each (whole warps, rounded up to a power of two)."""
-    dim = -(-max(max_count, 1) * lanes // 32) * 32
+    threads each (the block size rounded up to a power of two)."""
+    dim = _block_dim(max_count, lanes)
     return next(b for b in (32, 64, 128, 256, 512) if b >= dim)
 
 
@@ -384,10 +390,10 @@ class SolverSubcycle:
         if lanes < 1 or lanes > 32 or lanes & (lanes - 1):
             raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes}")
         # groups of `lanes` threads, one per particle, filling whole warps, at most MAX_BLOCK threads
-        while lanes > 1 and -(-max(max_count, 1) * lanes // 32) * 32 > MAX_BLOCK:
+        while lanes > 1 and _block_dim(max_count, lanes) > MAX_BLOCK:
             lanes //= 2
         self.lanes = lanes
-        self.block_dim = 1 if not blocks else -(-max(max_count, 1) * lanes // 32) * 32
+        self.block_dim = _block_dim(max_count, lanes) if blocks else 1
         self.max_threads = _block_threads(max_count, lanes) if blocks else 32
         if min_blocks is None:
             sms = model.device.sm_count if cuda else 0
