@@ -27,7 +27,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
           min_blocks: int | None = None, block_rows: int | None = None, contact_precision: str = "float64",
           pre_drive: float = 0.0, phase_clocks: bool = False, trace: str | None = None, layout: str | None = None,
           profiler_window: bool = False, threads: int = 1, skin_radii: float | None = None,
-          list_steps: int | None = None, boundary: int = 0):
+          list_steps: int | None = None, boundary: int = 0, drive_rms: float | None = None):
     import warp as wp
 
     import warpdamp
@@ -43,7 +43,8 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
     duration = first_block + pre_drive + sim_time + 0.01
     cfg = warpdamp.load_config({"particles": {"per_cell": balls}, "sweep": sweep,
                                 "run": {"device": device, "duration": duration, "settle_time": settle,
-                                        "record_rate": record_rate, "cuda_graph": graph}})
+                                        "record_rate": record_rate, "cuda_graph": graph},
+                                **({"drive": {"rms": drive_rms}} if drive_rms is not None else {})})
     model, modal, infos = build(cfg, device)
     state = model.state()
     solver = SolverRK4(model, use_graph=graph)
@@ -118,6 +119,7 @@ def bench(device: str, balls: int, cases: int, sim_time: float, graph: bool = Tr
         "layout": getattr(solver, "layout", "items (baseline)") if coupling == "subcycle" else None, "samples_per_graph": rows,
         "skin_m": getattr(solver, "skin", None), "list_steps": getattr(solver, "list_steps", None),
         "first_block_s": capture_s, "settle_s": settle, "pre_drive_s": pre_drive,
+        "drive_rms_N": float(cfg.data["drive"]["rms"]),
         "us_per_step": wall / steps * 1e6,
         "block_wall_s": np.diff([0.0] + block_ends).tolist(),
         "particle_steps_per_s": model.n_particles * steps / wall,
@@ -341,6 +343,9 @@ def main(argv=None):
     p.add_argument("--settle", type=float, default=0.001, help="settle before the drive starts [s] (a run: 0.05)")
     p.add_argument("--pre-drive", type=float, default=0.0,
                    help="untimed drive before the timed part [s], so that the timed bed is stirred as in a record")
+    p.add_argument("--drive-rms", type=float,
+                   help="the random drive's RMS [N] (default: the config's, the paper's 10 N; a small one leaves the "
+                        "bed seated, its contacts held)")
     p.add_argument("--no-cuda-graph", action="store_true")
     p.add_argument("--coupling", default="stage", choices=("stage", "subcycle"))
     p.add_argument("--subcycle-steps", type=int, default=10)
@@ -387,7 +392,7 @@ def main(argv=None):
                              pre_drive=a.pre_drive, phase_clocks=a.phase_clocks, trace=a.trace,
                              layout=rest[0] if rest and rest[0] else None,
                              profiler_window=a.profiler_window, threads=a.threads,
-                             skin_radii=a.skin_radii, list_steps=a.list_steps,
+                             skin_radii=a.skin_radii, list_steps=a.list_steps, drive_rms=a.drive_rms,
                              **({"boundary": a.boundary} if a.boundary else {})))
         return 0
     r = bench(a.device, a.balls, a.cases, a.sim_time, graph=not a.no_cuda_graph, record_rate=a.record_rate,
@@ -396,7 +401,7 @@ def main(argv=None):
               contact_precision=a.contact_precision, settle=a.settle, pre_drive=a.pre_drive,
               phase_clocks=a.phase_clocks and a.coupling == "subcycle", trace=a.trace, layout=a.layout,
               profiler_window=a.profiler_window, threads=a.threads, skin_radii=a.skin_radii,
-              list_steps=a.list_steps, **({"boundary": a.boundary} if a.boundary else {}))
+              list_steps=a.list_steps, drive_rms=a.drive_rms, **({"boundary": a.boundary} if a.boundary else {}))
     _report(a, r)
     return 0
 
@@ -407,7 +412,8 @@ def _report(a, r):
           f"coupling={r['coupling']}" + (f" ({r['subcycle_steps']} steps, {r['lanes']} lanes, block {r['block_dim']}, "
              f"min blocks {r['min_blocks']}, {r.get('threads', 1)} CPU threads, contact {r['contact_precision']}, layout {r.get('layout')}, "
              f"skin {r.get('skin_m') or 0:.3g} m, lists every {r.get('list_steps')} steps)" if r["subcycle_steps"] else "") + f", {r['samples_per_graph']} samples per graph")
-    print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive: "
+    print(f"  after {r['settle_s']:.3g} s settle and {r['pre_drive_s']:.3g} s untimed drive "
+          f"({r.get('drive_rms_N', 10.0):g} N RMS): "
           f"{r['steps']} steps ({r['simulated_s']:.4g} s simulated) in {r['wall_s']:.3f} s wall: "
           f"{r['us_per_step']:.2f} us/step (blocks: " + ", ".join(f"{b:.3f}" for b in r["block_wall_s"]) + " s)")
     print(f"  particle-steps per second   {r['particle_steps_per_s']:.4g}")

@@ -64,6 +64,7 @@ def main(argv=None) -> int:
                    help="intervals between two counts (a bed's contacts change little within a few intervals)")
     p.add_argument("--subcycle-steps", type=int, default=10, help="particle steps per beam update")
     p.add_argument("--lanes", type=int, default=8, help="threads per particle of the trips' reading")
+    p.add_argument("--drive-rms", type=float, help="the random drive's RMS [N] (default: the config's, 10 N)")
     a = p.parse_args(argv)
 
     import warp as wp
@@ -76,7 +77,8 @@ def main(argv=None) -> int:
     n = a.subcycle_steps
     cfg = warpdamp.load_config({"particles": {"per_cell": a.balls},
                                 "run": {"device": a.device, "settle_time": a.settle,
-                                        "duration": a.pre_drive + a.intervals * a.every * n * 1e-6 + 0.01}})
+                                        "duration": a.pre_drive + a.intervals * a.every * n * 1e-6 + 0.01},
+                                **({"drive": {"rms": a.drive_rms}} if a.drive_rms is not None else {})})
     model, _, _ = build(cfg, a.device)
     state = model.state()
     ref = SolverRK4(model)
@@ -101,7 +103,7 @@ def main(argv=None) -> int:
     most, mean, touching = np.array(most), np.array(mean), np.array(touching, dtype=np.float64)
     trips = np.ceil(most / a.lanes)
     print(f"{model.n_cells} cells x {a.balls} balls, {a.intervals} counts {a.every} intervals of {n} steps apart after "
-          f"{a.settle} s settle and {a.pre_drive} s drive, skin {solver.skin:.3g} m")
+          f"{a.settle} s settle and {a.pre_drive} s drive ({cfg.data['drive']['rms']:g} N RMS), skin {solver.skin:.3g} m")
     print(f"  candidates per particle: mean {mean.mean():.2f}; the most loaded particle of a cell: median "
           f"{np.median(most):.0f}, largest {most.max()}")
     print(f"  cells needing a second trip at {a.lanes} lanes: {100 * (trips > 1).mean():.2f} % of cell-intervals")

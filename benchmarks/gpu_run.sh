@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -127,6 +127,17 @@ for what in "${@:-all}"; do
       --variants 8:float64:1:owner
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
       --variants 8:float64:1:owner ;;
+  esac
+  case $what in
+  seated)
+    # the launch timeline of one case on a seated bed (0.1 N RMS: ~111 touching contacts in every cell, the busiest
+    # 1.1x the mean, benchmarks/contact_activity.py) beside the paper's 10 N (~16 a cell, the busiest 3x): if a
+    # cell's span is set by its warps' running the contact law, the seated bed's mean span comes up to the driven
+    # bed's longest and the period stays
+    for rms in 10 0.1; do
+      T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
+        --drive-rms $rms --variants 8:float64:1:owner
+    done ;;
   esac
   case $what in
   batch1)
