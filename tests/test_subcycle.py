@@ -484,14 +484,14 @@ def test_owner_layout_equals_the_item_layout(device):
         SolverSubcycle(model, layout="pairs")
 
 
-@pytest.mark.parametrize("lanes", [None, 8])
+@pytest.mark.parametrize("lanes", [None, 1, 8])
 def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     """The interval's close inside the particle launch (the block that finishes a case last updates its modes and
     ledger) for a batch without particles: a case of empty cells and a case without cells. Each mode must follow
     SciPy's exact response (``lsim``) to the drive taken linear between the interval ends, 9 modes (two of the
     close's reductions), the ledger the per-stage RK4 bare beam's, the step counter must advance by the steps
-    taken, and a recorder sample must hold every case's modal state and ledger; with ``lanes`` 8 on the CPU the
-    blocks are cooperative fibers of 32 threads, as on CUDA."""
+    taken, and a recorder sample must hold every case's modal state and ledger; with ``lanes`` 1 or 8 on the CPU
+    the blocks are cooperative fibers of 32 threads, as on CUDA (1: the batches' default there)."""
     import warp as wp
     from scipy.signal import lsim
 
@@ -549,13 +549,13 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     assert np.array_equal(got_case[1, :, :8], st.energy.numpy()) and not np.any(got_case[1, :, 8:])
 
 
-@pytest.mark.parametrize("lanes", [None, 8])
+@pytest.mark.parametrize("lanes", [None, 1, 8])
 def test_recorder_samples_riding_on_the_next_interval_equal_sample_launches(device, lanes):
     """A record block of the subcycled solver takes each row's sample in the launch of the next interval (the
     evaluation of the state that launch starts from, then its steps); against steps and a sample launch after
     each row, from the same driven state: the same rows and the same final state, bitwise (the same evaluation
-    in the same order, and the first list rebuild of an interval is the sample's); with ``lanes`` 8 on the CPU
-    the CUDA block algorithm on fibers."""
+    in the same order, and the first list rebuild of an interval is the sample's); with ``lanes`` 1 or 8 on the
+    CPU the CUDA block algorithm on fibers (1: the batches' default there)."""
     import warp as wp
 
     from warpdamp.solver import RecordBuffer, record_block
