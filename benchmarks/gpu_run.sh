@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -127,6 +127,17 @@ for what in "${@:-all}"; do
       --variants 8:float64:1:owner
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
       --variants 8:float64:1:owner ;;
+  esac
+  case $what in
+  ensemble)
+    # the 93 % case as 16 seeds of 5.1 s in one batch (examples/ensemble_28balls.toml), then its pooled H1
+    # (warpdamp frf --ensemble: 16 averages of 4 s) beside paper40's one 40 s record (~2.5 min of stepping at the
+    # 16-case rate of 2026-12-24)
+    rm -f /tmp/ens.h5
+    timeout ${T:-300} python3 -m warpdamp.cli run "$repo/examples/ensemble_28balls.toml" -o /tmp/ens.h5 --quiet \
+      2>&1 | grep -v -e '^Module' -e '^Warp' -e '^{' | tail -8 | tee -a "$OUT/ensemble.txt"
+    timeout 60 python3 -m warpdamp.cli frf /tmp/ens.h5 --ensemble --out "$OUT/ensemble" 2>&1 | tail -20 \
+      | tee -a "$OUT/ensemble.txt" ;;
   esac
   case $what in
   seated)

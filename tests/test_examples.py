@@ -15,6 +15,9 @@ EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples").glob("*.tom
 def test_example_builds(path):
     # the beam update is checked elsewhere; here the cheap analytic beam keeps the build fast
     cfg = warpdamp.load_config(path, overrides={"beam": {"update": None}, "run": {"device": "cpu"}})
+    if list(cfg["sweep"]) == ["run.seed"]:  # an ensemble: two of its seeds build as all do, in a fraction of the time
+        cfg = warpdamp.load_config(path, overrides={"beam": {"update": None}, "run": {"device": "cpu"},
+                                                    "sweep": {"run.seed": cfg["sweep"]["run.seed"][:2]}})
     model, modal, infos = build(cfg, "cpu")
     assert model.n_cases == max(1, len(next(iter(cfg["sweep"].values()), [None])))
     if path.stem == "study_mass_ratio":

@@ -15,7 +15,7 @@ from warpdamp.drive import DEFAULT_GENERATION_RATE, interval_mean, random_force
 from warpdamp.linear import modal_response
 from warpdamp.modal import EulerBernoulliCantilever
 from warpdamp.post.acquisition import acquire, anti_alias_filter, boxcar_acceleration
-from warpdamp.post.frf import G0, convert, h1
+from warpdamp.post.frf import G0, convert, h1, h1_pooled
 from warpdamp.post.modal_params import CoarseResolutionWarning, mode_table
 
 F_TEST = np.array([45.6, 241.7, 575.0, 835.5])  # paper Table 2 [Hz]
@@ -90,6 +90,50 @@ def test_h1_recovers_eq24_at_well_resolved_peaks(record, frf):
     band = (frf.f > 20) & (frf.f < 1900)
     err = np.abs(frf.H[:, band] / Ht[:, band] - 1)
     assert np.median(err) < 0.01
+
+
+def test_pooled_h1_of_independent_short_records_recovers_eq24():
+    """An ensemble of 8 independent 5 s records (seeds 21-28, each after its own 1 s settle) holds one 4 s block
+    each: their pooled H1 has 8 averages and 0.25 Hz lines and recovers Eq. 24's peaks of modes 2-4 at every sensor
+    within 3 %, and the band within 1 % in the median, as one 40 s record's 19 averages do above."""
+    model = paper_model()
+    n = int(5 * FS_ACQ)
+    forces, responses = [], []
+    for seed in range(21, 29):
+        acq = virtual_test(model, 5.2, DEFAULT_GENERATION_RATE, 1.0, seed=seed)
+        forces.append(acq.data[0, :n])
+        responses.append(acq.data[1:, :n])
+    frf = h1_pooled(forces, responses, FS_ACQ)
+    assert frf.n_averages == 8 and frf.df == pytest.approx(0.25) and frf.H.shape == (5, 10001)
+    Ht = eq24_accelerance(model, Y_SENSORS, Y_DRIVE, frf.f) / G0
+    for i in (1, 2, 3):
+        k = np.argmin(np.abs(frf.f - F_TEST[i]))
+        win = slice(k - 4, k + 5)
+        for r in range(5):
+            assert np.abs(frf.H[r, win]).max() == pytest.approx(np.abs(Ht[r, win]).max(), rel=0.03)
+    band = (frf.f > 20) & (frf.f < 1900)
+    assert np.median(np.abs(frf.H[:, band] / Ht[:, band] - 1)) < 0.01
+
+
+def test_pooled_h1_weights_each_record_by_its_blocks(record):
+    """Pooling weights each record's spectra by its block count, so that every block counts once: without
+    overlap, a record of 2 blocks and one of 1 pool to the H1 of the 3-block record they were cut from (an
+    unweighted mean of the two records' spectra would not); a record pooled with itself is its own H1 (to
+    round-off), with twice the averages."""
+    _, force, acc = record
+    nb = int(4 * FS_ACQ)
+    whole = h1(force[: 3 * nb], acc[:, : 3 * nb], FS_ACQ, overlap=0.0)
+    pooled = h1_pooled([force[: 2 * nb], force[2 * nb: 3 * nb]], [acc[:, : 2 * nb], acc[:, 2 * nb: 3 * nb]], FS_ACQ,
+                       overlap=0.0)
+    assert whole.n_averages == pooled.n_averages == 3
+    np.testing.assert_allclose(pooled.H, whole.H, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(pooled.coherence, whole.coherence, rtol=1e-9, atol=1e-12)
+    one = h1(force[:nb * 2], acc[:, :nb * 2], FS_ACQ)
+    twice = h1_pooled([force[:nb * 2]] * 2, [acc[:, :nb * 2]] * 2, FS_ACQ)
+    assert twice.n_averages == 2 * one.n_averages
+    np.testing.assert_allclose(twice.H, one.H, rtol=1e-12)
+    with pytest.raises(ValueError, match="shorter than a 4.0 s block"):
+        h1_pooled([force[:nb], force[: nb // 2]], [acc[:, :nb], acc[:, : nb // 2]], FS_ACQ)
 
 
 def _away_from_antiresonances(Ht, f, half_width=10.0):

@@ -232,3 +232,43 @@ def test_modal_bands_split_midway_and_reach_down_for_added_mass():
     assert bands == [(22.8, pytest.approx(143.65)), (pytest.approx(143.65), pytest.approx(408.35)),
                      (pytest.approx(408.35), pytest.approx(705.25)), (pytest.approx(705.25), 1000.0)]
     assert modal_bands([45.6, 241.7], (100.0, 1000.0)) == [(pytest.approx(143.65), pytest.approx(241.7 * 1.3))]
+
+
+def _seed_result(path, sweep, n_cases=3):
+    """A result of ``n_cases`` 5 s records of the treated beam (seeds 1..), with a stored config of ``sweep``."""
+    import warpdamp
+
+    cases = [_acquisition(ZETA_TREATED, seed, duration=5.0) for seed in range(1, n_cases + 1)]
+    with h5py.File(path, "w") as fh:
+        g = fh.create_group("acquisition")
+        g.create_dataset("time", data=cases[0][0]).attrs["units"] = "s"
+        g.create_dataset("force", data=np.stack([c[1] for c in cases])).attrs["units"] = "N"
+        g.create_dataset("acceleration", data=np.stack([c[2] for c in cases])).attrs["units"] = "m/s^2"
+        g.attrs["sample_rate"] = 5000.0
+        fh.attrs["config_toml"] = warpdamp.load_config({"sweep": sweep}).to_toml()
+    return path
+
+
+def test_frf_ensemble_pools_the_seeds_of_one_system(result, tmp_path, capsys):
+    """``warpdamp frf --ensemble`` on a sweep over run.seed alone: one FRF of the cases' blocks pooled (3 records
+    of 5 s: 3 averages of 4 s), written as case 0 with its label, whose mode 2 and 3 lie at the beam's
+    frequencies; a sweep over another key, or a file without its run config, is refused in one line."""
+    seeds = _seed_result(tmp_path / "seeds.h5", {"run.seed": [1, 2, 3]})
+    assert main(["frf", str(seeds), "--ensemble", "--bands", BANDS]) == 0
+    capsys.readouterr()
+    md = (tmp_path / "seeds_modes.md").read_text()
+    assert "3 averages" in md and "**ensemble of 3 cases (run.seed = 1, 2, 3)**" in md
+    rows = [line for line in md.split("**ensemble")[1].splitlines() if line.startswith("| ") and line[2].isdigit()]
+    for i in (1, 2):
+        assert float(rows[i].strip("|").split("|")[1]) == pytest.approx(F_TEST[i], rel=0.003)
+    with h5py.File(tmp_path / "seeds_frf.h5", "r") as fh:
+        assert fh["frf/H"].shape == (1, 5, 10001) and fh["frf"].attrs["n_averages"] == 3
+        assert fh["frf"].attrs["ensemble"] == "ensemble of 3 cases (run.seed = 1, 2, 3)"
+    fills = _seed_result(tmp_path / "fills.h5", {"particles.per_cell": [1, 2, 3]})
+    assert main(["frf", str(fills), "--ensemble"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "differ in particles.per_cell, not only in run.seed" in err[0]
+    assert main(["frf", str(result), "--ensemble"]) == 2
+    assert "no run config stored" in capsys.readouterr().err
+    assert main(["frf", str(seeds), "--ensemble", "--averages", "2"]) == 2
+    assert "leave --averages out" in capsys.readouterr().err

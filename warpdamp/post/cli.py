@@ -4,7 +4,8 @@
 (n_cases, n_sensors, n), attr ``sample_rate`` [Hz]), estimates H1 accelerance in g/N with coherence (Welch,
 Hann, 4 s blocks, 50 % overlap by default), tabulates the modes of the reference sensor and writes, next to
 the result: ``<stem>_frf.h5`` (FRFs of all cases), ``<stem>_modes.md`` (the mode tables), ``<stem>_frf.png``
-(the reference sensor's FRF of every case, paper style), and with ``--uff`` the UFF 58 file.
+(the reference sensor's FRF of every case, paper style), and with ``--uff`` the UFF 58 file. With ``--ensemble``
+the cases of a sweep over ``run.seed`` alone give one FRF, their Welch blocks pooled (:func:`.frf.h1_pooled`).
 
 ``compare`` overlays a simulated FRF (a result ``.h5``, a ``_frf.h5``, a UFF 58 or a CSV file) on measured
 FRFs (UFF 58 or CSV) and tabulates, per mode, test against computed (paper Table 4 form).
@@ -31,6 +32,9 @@ def register(sub):
     p.add_argument("result", help="result file (HDF5) written by 'warpdamp run'")
     p.add_argument("--uff", help="also write the FRFs and coherence as UFF dataset 58 to this file")
     p.add_argument("--uff-binary", action="store_true", help="write binary UFF (58b) instead of ASCII")
+    p.add_argument("--ensemble", action="store_true",
+                   help="one FRF of all the cases, their Welch blocks pooled: for a sweep over run.seed alone (the "
+                        "same system, independent records; e.g. 16 seeds of one 4 s block each give 16 averages)")
     _analysis_args(p)
     p.add_argument("--out", help="output prefix [next to the result: <stem>]")
     p.set_defaults(func=_frf_command)
@@ -235,6 +239,55 @@ def _h1_cases(args, force, acc, fs, names):
     return out
 
 
+def _h1_ensemble(args, result, force, acc, fs, names):
+    """``{0: H1 of every case's blocks pooled}`` and its label, for ``--ensemble``: the cases must be one system,
+    a sweep whose keys other than ``run.seed`` take one value over the cases."""
+    from .frf import h1_pooled
+
+    if args.case is not None:
+        raise ConfigError("--ensemble", "pools every case of the result; leave --case out")
+    if args.averages is not None:
+        raise ConfigError("--ensemble", "pools every block of every case; leave --averages out")
+    if not args.block > 0:
+        raise ConfigError("--block", f"must be > 0 s, got {args.block}")
+    if not 0 <= args.overlap < 1:
+        raise ConfigError("--overlap", f"must be a fraction in [0, 1), got {args.overlap}")
+    _, sweep = _case_sweep(result, force.shape[0])
+    differ = sorted(k for k, v in sweep.items() if k != "run.seed" and len({repr(x) for x in v}) > 1)
+    if differ:
+        raise ConfigError("--ensemble", f"the cases of {Path(result).name} differ in {', '.join(differ)}, not only "
+                          "in run.seed: pooling their spectra would mix different systems")
+    try:
+        frf = h1_pooled(list(force), list(acc), fs, block_s=args.block, overlap=args.overlap, kind=args.kind,
+                        units=_units(args.kind), labels=names)
+    except ValueError as exc:
+        raise ConfigError("--block", str(exc)) from None
+    seeds = sweep.get("run.seed")
+    label = f"ensemble of {force.shape[0]} cases" + (f" (run.seed = {', '.join(f'{x:g}' for x in seeds)})"
+                                                      if seeds else "")
+    return {0: frf}, label
+
+
+def _case_sweep(path, n_cases: int) -> tuple[list, dict]:
+    """The sweep indices of a result's ``n_cases`` cases and its sweep over them, ``{key: [value of each case]}``
+    ({} for a run of one case). ResultFileError where the file holds no config, or one of other cases."""
+    import h5py
+
+    from ..api import case_indices
+    from ..config import stored_config
+
+    try:
+        with h5py.File(path, "r") as fh:
+            config = stored_config(fh.attrs)
+    except (OSError, KeyError, WarpdampError):
+        raise ResultFileError(f"{path}: no run config stored (config_toml), so whether its cases differ only in "
+                              "their seed cannot be told; --ensemble needs a result of 'warpdamp run'") from None
+    sweep, index = config.data["sweep"], case_indices(config)
+    if len(index) != n_cases:
+        raise ResultFileError(f"{path}: its acquisition holds {n_cases} cases, its config {len(index)}")
+    return index, {k: [v[i] for i in index] for k, v in sweep.items()}
+
+
 def _mode_rows(args, frf: FrfResult, response: int, bands=None):
     from .modal_params import CoarseResolutionWarning, NoPeakInBandWarning, auto_bands, mode_table
 
@@ -255,8 +308,9 @@ def _mode_rows(args, frf: FrfResult, response: int, bands=None):
     return rows, bands
 
 
-def write_frf_h5(path, frfs: dict):
-    """FRFs of several cases: ``/frf/f`` [Hz], ``/frf/H`` (n_cases, n_resp, n_freq), ``/frf/coherence``."""
+def write_frf_h5(path, frfs: dict, ensemble: str | None = None):
+    """FRFs of several cases: ``/frf/f`` [Hz], ``/frf/H`` (n_cases, n_resp, n_freq), ``/frf/coherence``; with
+    ``ensemble`` (its label, an attribute of ``/frf``) the one FRF of a result's cases pooled, as case 0."""
     import h5py
 
     cases = sorted(frfs)
@@ -270,6 +324,8 @@ def write_frf_h5(path, frfs: dict):
         g.attrs.update(kind=first.kind, units=first.units, n_averages=first.n_averages, sample_rate=first.fs,
                        block_s=1.0 / first.df, window=str(first.window), estimator="H1 (Welch)",
                        labels=np.asarray(first.labels, dtype="S"))
+        if ensemble is not None:
+            g.attrs["ensemble"] = ensemble
     return path
 
 
@@ -296,14 +352,18 @@ def _frf_command(args) -> int:
 
     result = Path(args.result)
     _, force, acc, fs, names = read_acquisition(result)
-    frfs = _h1_cases(args, force, acc, fs, names)
+    if args.ensemble:
+        frfs, ensemble = _h1_ensemble(args, result, force, acc, fs, names)
+        labels = [ensemble]
+    else:
+        frfs = _h1_cases(args, force, acc, fs, names)
+        labels = case_labels(result, len(force))
     prefix = Path(args.out) if args.out else result.with_name(result.stem)
-    h5_path = write_frf_h5(f"{prefix}_frf.h5", frfs)
+    h5_path = write_frf_h5(f"{prefix}_frf.h5", frfs, ensemble=labels[0] if args.ensemble else None)
     md = [f"# Modes of {result.name}", "",
           f"H1 {args.kind} [{_units(args.kind)}], Welch: Hann, {args.block:g} s blocks, {100 * args.overlap:g} % "
           f"overlap, {frfs[min(frfs)].n_averages} averages, {1 / args.block:g} Hz lines, {fs:g} S/s; "
           f"reference sensor {names[args.reference] if args.reference < len(names) else args.reference}.", ""]
-    labels = case_labels(result, len(force))
     bands = None
     if not args.bands:
         f_beam = beam_mode_frequencies(result)
@@ -326,7 +386,7 @@ def _frf_command(args) -> int:
     if args.uff:
         for k, (c, frf) in enumerate(frfs.items()):
             write_frf_uff(args.uff, frf, binary=args.uff_binary, load_case_id=c, append=k > 0,
-                          description=f"warpdamp {result.name} case {c}")
+                          description=f"warpdamp {result.name} " + (labels[0] if args.ensemble else f"case {c}"))
         print(f"wrote {args.uff}")
     return 0
 
@@ -345,22 +405,13 @@ def beam_mode_frequencies(path):
 def case_labels(path, n_cases: int) -> list[str]:
     """A label per case of a result: ``case K`` and, for a sweep, its values (``case 1: particles.per_cell =
     6``), K the case's index in the sweep (which is the file's index unless the run chose cases, run.cases)."""
-    import h5py
-
-    from ..api import case_indices
-    from ..config import stored_config
-
     try:
-        with h5py.File(path, "r") as fh:
-            config = stored_config(fh.attrs)
-    except (OSError, KeyError, WarpdampError):
+        index, sweep = _case_sweep(path, n_cases)
+    except ResultFileError:
         return [f"case {c}" for c in range(n_cases)]
-    sweep, index = config.data["sweep"], case_indices(config)
-    if len(index) != n_cases:
-        return [f"case {c}" for c in range(n_cases)]
-    return [f"case {k}" + (": " + ", ".join(f"{name} = {values[k]:g}" if isinstance(values[k], (int, float))
-                                            else f"{name} = {values[k]}" for name, values in sweep.items())
-                           if sweep else "") for k in index]
+    return [f"case {k}" + (": " + ", ".join(f"{name} = {values[j]:g}" if isinstance(values[j], (int, float))
+                                            else f"{name} = {values[j]}" for name, values in sweep.items())
+                           if sweep else "") for j, k in enumerate(index)]
 
 
 def _load_any(path, args, case: int):

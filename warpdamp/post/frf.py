@@ -134,8 +134,6 @@ def h1(force, response, fs: float, block_s: float = 4.0, overlap: float = 0.5, w
     Returns:
         :class:`FrfResult` (f from 0 to fs/2 in steps of 1/block_s)
     """
-    from scipy.signal import csd, welch
-
     force = np.asarray(force, dtype=np.float64)
     x = np.atleast_2d(np.asarray(response, dtype=np.float64))
     if force.ndim != 1 or x.shape[-1] != force.shape[0]:
@@ -154,14 +152,67 @@ def h1(force, response, fs: float, block_s: float = 4.0, overlap: float = 0.5, w
                              f"blocks at {100 * overlap:g} % overlap, fewer than the {n_averages} asked for; ask for "
                              f"at most {held}, or leave the count out to use all")
         force, x = force[:n_use], x[..., :n_use]
+    f, gff, gfx, gxx, n_avg = _spectra(force, x, fs, nperseg, noverlap, window)
+    return _h1_of_spectra(f, gff, gfx, gxx, n_avg, fs, window, kind, units, response_kind, response_units, labels)
+
+
+def h1_pooled(forces, responses, fs: float, block_s: float = 4.0, overlap: float = 0.5, window="hann",
+              kind: str = "accelerance", units: str = "g/N", response_kind: str = "accelerance",
+              response_units: str = "(m/s^2)/N", labels=()) -> FrfResult:
+    """H1 of an ensemble: several independent records of one system (the seeds of a sweep), their Welch blocks
+    pooled. Each record's force auto-spectrum, force-response cross-spectra and response auto-spectra (the means
+    over its blocks, as :func:`h1` makes them) are averaged over the records weighted by their block counts, so
+    that every block of every record counts once; then ``H1 = G_fx / G_ff`` and the coherence of the pooled
+    spectra, with ``n_averages`` the blocks of all records. Sixteen records of one 4 s block each give the
+    paper's 16 averages and 0.25 Hz lines, with blocks that are independent rather than overlapping.
+
+    Args:
+        forces: one force record [N] per member, each shape (n_k,) (lengths may differ; each holds a block)
+        responses: one response record per member, each shape (n_resp, n_k)
+        the rest: as :func:`h1`
+    """
+    if len(forces) != len(responses) or not len(forces):
+        raise ValueError(f"h1_pooled: {len(forces)} force records and {len(responses)} response records")
+    nperseg = int(round(block_s * fs))
+    noverlap = int(round(overlap * nperseg))
+    total = None
+    for k, (force, response) in enumerate(zip(forces, responses)):
+        force = np.asarray(force, dtype=np.float64)
+        x = np.atleast_2d(np.asarray(response, dtype=np.float64))
+        if force.ndim != 1 or x.shape[-1] != force.shape[0]:
+            raise ValueError(f"h1_pooled: record {k}: force must be (n,) and response (n_resp, n); got "
+                             f"{force.shape}, {x.shape}")
+        if nperseg > force.shape[0]:
+            raise ValueError(f"h1_pooled: record {k} of {force.shape[0] / fs:.3g} s is shorter than a {block_s} s "
+                             "block")
+        f, gff, gfx, gxx, n = _spectra(force, x, fs, nperseg, noverlap, window)
+        if total is not None and gfx.shape != total[1].shape:
+            raise ValueError(f"h1_pooled: record {k} has {gfx.shape[0]} responses, record 0 {total[1].shape[0]}")
+        part = (n * gff, n * gfx, n * gxx, n)
+        total = part if total is None else tuple(a + b for a, b in zip(total, part))
+    gff, gfx, gxx, n_avg = total
+    return _h1_of_spectra(f, gff / n_avg, gfx / n_avg, gxx / n_avg, n_avg, fs, window, kind, units, response_kind,
+                          response_units, labels)
+
+
+def _spectra(force, x, fs: float, nperseg: int, noverlap: int, window):
+    """Welch's force auto-spectrum, force-response cross-spectra and response auto-spectra of one record (block
+    means) and its block count: ``(f, G_ff, G_fx, G_xx, n_blocks)``."""
+    from scipy.signal import csd, welch
+
     kw = dict(fs=fs, window=window, nperseg=nperseg, noverlap=noverlap, detrend=False)
     f, gff = welch(force, **kw)
     _, gfx = csd(force[None, :], x, axis=-1, **kw)
     _, gxx = welch(x, axis=-1, **kw)
+    return f, gff, gfx, gxx, 1 + (force.shape[0] - nperseg) // (nperseg - noverlap)
+
+
+def _h1_of_spectra(f, gff, gfx, gxx, n_avg: int, fs: float, window, kind: str, units: str, response_kind: str,
+                   response_units: str, labels) -> FrfResult:
+    """The :class:`FrfResult` of H1 = G_fx / G_ff and the coherence |G_fx|^2 / (G_ff G_xx)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         H = gfx / gff
         coh = np.abs(gfx) ** 2 / (gff * gxx)
-    n_avg = 1 + (force.shape[0] - nperseg) // (nperseg - noverlap)
     H = convert(H, f, response_kind, kind, response_units, units)
     return FrfResult(f=f, H=H, coherence=coh.real, kind=kind, units=units, n_averages=int(n_avg),
                      labels=tuple(labels), fs=float(fs), window=window)
