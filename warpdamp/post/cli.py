@@ -221,10 +221,7 @@ def _h1_cases(args, force, acc, fs, names):
     from .frf import h1
 
     cases = range(force.shape[0]) if args.case is None else [args.case]
-    if not args.block > 0:
-        raise ConfigError("--block", f"must be > 0 s, got {args.block}")
-    if not 0 <= args.overlap < 1:
-        raise ConfigError("--overlap", f"must be a fraction in [0, 1), got {args.overlap}")
+    _check_welch(args)
     if args.averages is not None and args.averages < 1:
         raise ConfigError("--averages", f"must be at least 1, got {args.averages}")
     out = {}
@@ -239,6 +236,14 @@ def _h1_cases(args, force, acc, fs, names):
     return out
 
 
+def _check_welch(args):
+    """The Welch block length and overlap asked for, or the ConfigError that names them."""
+    if not args.block > 0:
+        raise ConfigError("--block", f"must be > 0 s, got {args.block}")
+    if not 0 <= args.overlap < 1:
+        raise ConfigError("--overlap", f"must be a fraction in [0, 1), got {args.overlap}")
+
+
 def _h1_ensemble(args, result, force, acc, fs, names):
     """``{0: H1 of every case's blocks pooled}`` and its label, for ``--ensemble``: the cases must be one system,
     a sweep whose keys other than ``run.seed`` take one value over the cases."""
@@ -248,10 +253,7 @@ def _h1_ensemble(args, result, force, acc, fs, names):
         raise ConfigError("--ensemble", "pools every case of the result; leave --case out")
     if args.averages is not None:
         raise ConfigError("--ensemble", "pools every block of every case; leave --averages out")
-    if not args.block > 0:
-        raise ConfigError("--block", f"must be > 0 s, got {args.block}")
-    if not 0 <= args.overlap < 1:
-        raise ConfigError("--overlap", f"must be a fraction in [0, 1), got {args.overlap}")
+    _check_welch(args)
     _, sweep = _case_sweep(result, force.shape[0])
     differ = sorted(k for k, v in sweep.items() if k != "run.seed" and len({repr(x) for x in v}) > 1)
     if differ:
