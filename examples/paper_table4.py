@@ -1,13 +1,14 @@
 """Tabulate warpdamp results against the paper's Table 4 (fill fraction) and Table 2 (bare beam).
 
-    python examples/paper_table4.py RESULT.h5 [RESULT.h5 ...] [--out PREFIX] [--averages N]
+    python examples/paper_table4.py RESULT.h5 [RESULT.h5 ...] [--out PREFIX] [--averages N | --ensemble]
 
-Each result is a ``warpdamp run`` file (one case, or the cases of a ``[sweep]``). For every case the
-script estimates the H1 accelerance at the reference sensor (1Z) as the paper did (Welch, Hann, 4 s blocks,
-50 % overlap), reads each of the four modes in a fixed band around the paper's frequency (peak line and
-half-power damping, ``warpdamp.post.modal_params.mode_table``), and puts it beside the paper's test and
-computed values for the same balls per cell. It writes ``PREFIX.md`` (the table), ``PREFIX.csv`` and
-``PREFIX.png`` (the FRFs of all cases).
+Each result is a ``warpdamp run`` file (one case, or the cases of a ``[sweep]``). For every case (with
+``--ensemble``: every group of cases that differ only in ``run.seed``, their Welch blocks pooled, as
+``warpdamp frf --ensemble`` does) the script estimates the H1 accelerance at the reference sensor (1Z) as the
+paper did (Welch, Hann, 4 s blocks, 50 % overlap), reads each of the four modes in a fixed band around the
+paper's frequency (peak line and half-power damping, ``warpdamp.post.modal_params.mode_table``), and puts it
+beside the paper's test and computed values for the same balls per cell. It writes ``PREFIX.md`` (the table),
+``PREFIX.csv`` and ``PREFIX.png`` (the FRFs of all cases).
 
 The paper's values are those of Ahmad, Ranganath and Ghosal, J. Sound Vib. 2017, Tables 2 and 4: the
 bare beam's test frequencies and damping, and for 6, 18 and 28 balls per cell the test and computed
@@ -72,6 +73,34 @@ def accelerance_h1(force, acc, fs, names, averages=None):
         return h1(force, acc, fs, **kw)
 
 
+def _estimates(path: Path, args):
+    """The H1 accelerances of a result: ``(case, balls per cell, FrfResult, record [s], status, what)`` per case,
+    or with ``args.ensemble`` per group of cases that differ only in ``run.seed`` (``case`` then the group's
+    index, the record the sum of its cases'). ValueError, naming the result, for a record too short."""
+    cases = _cases(path)
+    if not args.ensemble:
+        out = []
+        for c, (b, force, acc, fs, names, rec_s, status) in enumerate(cases):
+            try:
+                out.append((c, b, accelerance_h1(force, acc, fs, names, args.averages), rec_s, status, f"case {c}"))
+            except ValueError as exc:
+                raise ValueError(f"{path}, case {c}: {exc}") from None
+        return out
+    from warpdamp.post.cli import ensemble_groups
+    from warpdamp.post.frf import h1_pooled
+
+    out = []
+    for g, (label, members) in enumerate(ensemble_groups(path, len(cases))):
+        b, _, _, fs, names, _, status = cases[members[0]]
+        try:
+            frf = h1_pooled([cases[c][1] for c in members], [cases[c][2] for c in members], fs, block_s=4.0,
+                            overlap=0.5, kind="accelerance", units="g/N", labels=names)
+        except ValueError as exc:
+            raise ValueError(f"{path}, {label}: {exc}") from None
+        out.append((g, b, frf, sum(cases[c][5] for c in members), status, label))
+    return out
+
+
 def main(argv=None) -> int:
     from warpdamp.post.modal_params import mode_table
 
@@ -81,7 +110,14 @@ def main(argv=None) -> int:
     ap.add_argument("--averages", type=int, default=None,
                     help="use at most this many Welch blocks (paper: 16) [all]; a shorter record uses all it holds")
     ap.add_argument("--reference", type=int, default=0, help="sensor index (paper: 1Z = 0) [0]")
+    ap.add_argument("--ensemble", action="store_true",
+                    help="one FRF per group of cases that differ only in run.seed, their blocks pooled (the "
+                         "record column then sums the group's records)")
     args = ap.parse_args(argv)
+    if args.ensemble and args.averages is not None:
+        print("paper_table4: error: --ensemble pools every block of every case; leave --averages out",
+              file=sys.stderr)
+        return 2
 
     rows, curves = [], []
     for name in args.results:
@@ -89,14 +125,14 @@ def main(argv=None) -> int:
         if not path.is_file():
             print(f"paper_table4: error: {path}: no such file", file=sys.stderr)
             return 2
-        for c, (b, force, acc, fs, names, rec_s, status) in enumerate(_cases(path)):
-            try:
-                frf = accelerance_h1(force, acc, fs, names, args.averages)
-            except ValueError as exc:
-                print(f"paper_table4: error: {path}, case {c}: {exc}", file=sys.stderr)
-                return 2
+        try:
+            estimates = _estimates(path, args)
+        except ValueError as exc:
+            print(f"paper_table4: error: {exc}", file=sys.stderr)
+            return 2
+        for c, b, frf, rec_s, status, what in estimates:
             H = frf.H[args.reference]
-            label = f"{b} balls per cell ({path.name}, case {c})"
+            label = f"{b} balls per cell ({path.name}, {what})"
             curves.append((frf.f, H, label))
             for est in mode_table(frf.f, H, BANDS, kind="accelerance"):
                 m = est.mode

@@ -92,3 +92,41 @@ def test_the_script_reads_the_modes_of_a_known_linear_system(tmp_path):
         assert abs(float(r["f_warpdamp"]) - f_peak) <= 0.5
         assert float(r["zeta_warpdamp"]) == pytest.approx(zeta, rel=0.08)
     assert (tmp_path / "t4.png").stat().st_size > 0
+
+
+@pytest.mark.skipif(not TABLES.is_file(), reason="the shared reference tables are not beside this checkout")
+def test_the_script_pools_an_ensemble_of_seeds_into_one_row_per_mode(tmp_path):
+    """The same kind of linear system as above, its 200 s record cut into 10 cases of 20 s stored as a sweep over
+    run.seed: with ``--ensemble`` the 10 cases give one row per mode with 10 x 9 = 90 averages, at the exact FRF's
+    peak within two lines and its half-power damping within 8 %; without it, 40 rows of 9 averages each."""
+    fs, T, parts = 2000.0, 200.0, 10
+    n = int(fs * T)
+    force = np.random.default_rng(5).standard_normal(n)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    modes = [(47.0, 0.025), (236.0, 0.018), (590.0, 0.012), (850.0, 0.016)]
+    scales = [[1.0 + 0.2 * s + 0.1 * k for k in range(4)] for s in range(5)]
+    F = np.fft.rfft(force)
+    acc = np.stack([np.fft.irfft(F * _accelerance(f, modes, scales[s]), n) for s in range(5)])
+    m = n // parts
+    path = tmp_path / "ensemble.h5"
+    cfg = warpdamp.load_config({"particles": {"per_cell": 6}, "sweep": {"run.seed": list(range(1, parts + 1))}})
+    with h5py.File(path, "w") as fh:
+        fh.attrs["config_toml"] = cfg.to_toml()
+        fh.attrs["status"] = "complete"
+        g = fh.create_group("acquisition")
+        g.create_dataset("force", data=force.reshape(parts, m)).attrs["units"] = "N"
+        g.create_dataset("acceleration", data=acc.reshape(5, parts, m).transpose(1, 0, 2)).attrs["units"] = "m/s^2"
+        g.attrs["sample_rate"] = fs
+    out = tmp_path / "t4e"
+    assert _script().main([str(path), "--out", str(out), "--ensemble"]) == 0
+    rows = list(csv.DictReader(open(f"{out}.csv")))
+    assert [int(r["mode"]) for r in rows] == [1, 2, 3, 4] and {int(r["averages"]) for r in rows} == {90}
+    for r, (fk, z) in zip(rows, modes):
+        f_peak, zeta = _half_power_exact(fk, z, modes, scales[0])
+        assert abs(float(r["f_warpdamp"]) - f_peak) <= 0.5
+        assert float(r["zeta_warpdamp"]) == pytest.approx(zeta, rel=0.08)
+        assert float(r["record_s"]) == pytest.approx(T)
+    assert _script().main([str(path), "--out", str(tmp_path / "t4c")]) == 0
+    rows = list(csv.DictReader(open(f"{tmp_path / 't4c'}.csv")))
+    assert len(rows) == 4 * parts and {int(r["averages"]) for r in rows} == {9}
+    assert _script().main([str(path), "--out", str(out), "--ensemble", "--averages", "16"]) == 2

@@ -251,24 +251,36 @@ def _seed_result(path, sweep, n_cases=3):
 
 def test_frf_ensemble_pools_the_seeds_of_one_system(result, tmp_path, capsys):
     """``warpdamp frf --ensemble`` on a sweep over run.seed alone: one FRF of the cases' blocks pooled (3 records
-    of 5 s: 3 averages of 4 s), written as case 0 with its label, whose mode 2 and 3 lie at the beam's
-    frequencies; a sweep over another key, or a file without its run config, is refused in one line."""
+    of 5 s: 3 averages of 4 s), written as case 0 with its label, whose modes 2 and 3 lie at the beam's
+    frequencies. A sweep over another key as well groups the cases that differ only in their seed, one FRF a
+    group (a group of one case is that case's own H1); a file without its run config is refused in one line."""
+    from warpdamp.post.frf import h1
+
     seeds = _seed_result(tmp_path / "seeds.h5", {"run.seed": [1, 2, 3]})
     assert main(["frf", str(seeds), "--ensemble", "--bands", BANDS]) == 0
     capsys.readouterr()
     md = (tmp_path / "seeds_modes.md").read_text()
-    assert "3 averages" in md and "**ensemble of 3 cases (run.seed = 1, 2, 3)**" in md
+    assert "**ensemble of 3 cases (run.seed = 1, 2, 3), 3 averages**" in md
     rows = [line for line in md.split("**ensemble")[1].splitlines() if line.startswith("| ") and line[2].isdigit()]
     for i in (1, 2):
         assert float(rows[i].strip("|").split("|")[1]) == pytest.approx(F_TEST[i], rel=0.003)
     with h5py.File(tmp_path / "seeds_frf.h5", "r") as fh:
-        assert fh["frf/H"].shape == (1, 5, 10001) and fh["frf"].attrs["n_averages"] == 3
-        assert fh["frf"].attrs["ensemble"] == "ensemble of 3 cases (run.seed = 1, 2, 3)"
-    fills = _seed_result(tmp_path / "fills.h5", {"particles.per_cell": [1, 2, 3]})
-    assert main(["frf", str(fills), "--ensemble"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "differ in particles.per_cell, not only in run.seed" in err[0]
+        assert fh["frf/H"].shape == (1, 5, 10001) and list(fh["frf/averages"][()]) == [3]
+        assert fh["frf/ensembles"][()].astype(str).tolist() == ["ensemble of 3 cases (run.seed = 1, 2, 3), 3 averages"]
+    mixed = _seed_result(tmp_path / "mixed.h5", {"particles.per_cell": [1, 1, 2], "run.seed": [1, 2, 3]})
+    assert main(["frf", str(mixed), "--ensemble", "--bands", BANDS]) == 0
+    capsys.readouterr()
+    with h5py.File(tmp_path / "mixed_frf.h5", "r") as fh:
+        H, averages = fh["frf/H"][()], list(fh["frf/averages"][()])
+        assert fh["frf/ensembles"][()].astype(str).tolist() == [
+            "ensemble of 2 cases: particles.per_cell = 1 (run.seed = 1, 2), 2 averages",
+            "ensemble of 1 case: particles.per_cell = 2 (run.seed = 3), 1 average"]
+    assert H.shape == (2, 5, 10001) and averages == [2, 1]
+    with h5py.File(mixed, "r") as fh:
+        third = h1(fh["acquisition/force"][2], fh["acquisition/acceleration"][2], 5000.0)
+    np.testing.assert_allclose(H[1], third.H, rtol=1e-12)
     assert main(["frf", str(result), "--ensemble"]) == 2
-    assert "no run config stored" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no run config stored" in err[0]
     assert main(["frf", str(seeds), "--ensemble", "--averages", "2"]) == 2
     assert "leave --averages out" in capsys.readouterr().err

@@ -5,7 +5,7 @@
 Hann, 4 s blocks, 50 % overlap by default), tabulates the modes of the reference sensor and writes, next to
 the result: ``<stem>_frf.h5`` (FRFs of all cases), ``<stem>_modes.md`` (the mode tables), ``<stem>_frf.png``
 (the reference sensor's FRF of every case, paper style), and with ``--uff`` the UFF 58 file. With ``--ensemble``
-the cases of a sweep over ``run.seed`` alone give one FRF, their Welch blocks pooled (:func:`.frf.h1_pooled`).
+the cases that differ only in ``run.seed`` give one FRF per group, their Welch blocks pooled (:func:`.frf.h1_pooled`).
 
 ``compare`` overlays a simulated FRF (a result ``.h5``, a ``_frf.h5``, a UFF 58 or a CSV file) on measured
 FRFs (UFF 58 or CSV) and tabulates, per mode, test against computed (paper Table 4 form).
@@ -33,8 +33,8 @@ def register(sub):
     p.add_argument("--uff", help="also write the FRFs and coherence as UFF dataset 58 to this file")
     p.add_argument("--uff-binary", action="store_true", help="write binary UFF (58b) instead of ASCII")
     p.add_argument("--ensemble", action="store_true",
-                   help="one FRF of all the cases, their Welch blocks pooled: for a sweep over run.seed alone (the "
-                        "same system, independent records; e.g. 16 seeds of one 4 s block each give 16 averages)")
+                   help="one FRF per group of cases that differ only in run.seed (one system, independent records), "
+                        "their Welch blocks pooled: e.g. 16 seeds of one 4 s block each give 16 averages")
     _analysis_args(p)
     p.add_argument("--out", help="output prefix [next to the result: <stem>]")
     p.set_defaults(func=_frf_command)
@@ -245,29 +245,50 @@ def _check_welch(args):
 
 
 def _h1_ensemble(args, result, force, acc, fs, names):
-    """``{0: H1 of every case's blocks pooled}`` and its label, for ``--ensemble``: the cases must be one system,
-    a sweep whose keys other than ``run.seed`` take one value over the cases."""
+    """For ``--ensemble``: ``({group: H1 of its cases' blocks pooled}, [group label])``, the groups those of
+    :func:`ensemble_groups` (the cases that differ only in ``run.seed``)."""
     from .frf import h1_pooled
 
     if args.case is not None:
-        raise ConfigError("--ensemble", "pools every case of the result; leave --case out")
+        raise ConfigError("--ensemble", "pools the cases of the result; leave --case out")
     if args.averages is not None:
         raise ConfigError("--ensemble", "pools every block of every case; leave --averages out")
     _check_welch(args)
-    _, sweep = _case_sweep(result, force.shape[0])
-    differ = sorted(k for k, v in sweep.items() if k != "run.seed" and len({repr(x) for x in v}) > 1)
-    if differ:
-        raise ConfigError("--ensemble", f"the cases of {Path(result).name} differ in {', '.join(differ)}, not only "
-                          "in run.seed: pooling their spectra would mix different systems")
-    try:
-        frf = h1_pooled(list(force), list(acc), fs, block_s=args.block, overlap=args.overlap, kind=args.kind,
-                        units=_units(args.kind), labels=names)
-    except ValueError as exc:
-        raise ConfigError("--block", str(exc)) from None
-    seeds = sweep.get("run.seed")
-    label = f"ensemble of {force.shape[0]} cases" + (f" (run.seed = {', '.join(f'{x:g}' for x in seeds)})"
-                                                      if seeds else "")
-    return {0: frf}, label
+    frfs, labels = {}, []
+    for g, (label, members) in enumerate(ensemble_groups(result, force.shape[0])):
+        try:
+            frfs[g] = h1_pooled([force[c] for c in members], [acc[c] for c in members], fs, block_s=args.block,
+                                overlap=args.overlap, kind=args.kind, units=_units(args.kind), labels=names)
+        except ValueError as exc:
+            raise ConfigError("--block", str(exc)) from None
+        n = frfs[g].n_averages
+        labels.append(f"{label}, {n} average" + ("s" if n != 1 else ""))
+    return frfs, labels
+
+
+def ensemble_groups(path, n_cases: int) -> list[tuple[str, list[int]]]:
+    """The ``n_cases`` cases of a result (their indices in its arrays) grouped into ensembles: the cases whose
+    sweep values agree on every key but ``run.seed`` (one system, independent records), in order of first
+    appearance, each with its label (``ensemble of 16 cases: particles.per_cell = 28 (run.seed = 1, ..., 16)``).
+    ResultFileError where the file holds no run config to read the sweep from."""
+
+    def text(v):
+        return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
+
+    _, sweep = _case_sweep(path, n_cases)
+    keys = [k for k in sweep if k != "run.seed"]
+    groups = {}
+    for c in range(n_cases):
+        groups.setdefault(tuple(repr(sweep[k][c]) for k in keys), []).append(c)
+    out = []
+    for members in groups.values():
+        label = f"ensemble of {len(members)} case" + ("s" if len(members) > 1 else "")
+        if keys:
+            label += ": " + ", ".join(f"{k} = {text(sweep[k][members[0]])}" for k in keys)
+        if "run.seed" in sweep:
+            label += f" (run.seed = {', '.join(text(sweep['run.seed'][c]) for c in members)})"
+        out.append((label, members))
+    return out
 
 
 def _case_sweep(path, n_cases: int) -> tuple[list, dict]:
@@ -310,9 +331,10 @@ def _mode_rows(args, frf: FrfResult, response: int, bands=None):
     return rows, bands
 
 
-def write_frf_h5(path, frfs: dict, ensemble: str | None = None):
-    """FRFs of several cases: ``/frf/f`` [Hz], ``/frf/H`` (n_cases, n_resp, n_freq), ``/frf/coherence``; with
-    ``ensemble`` (its label, an attribute of ``/frf``) the one FRF of a result's cases pooled, as case 0."""
+def write_frf_h5(path, frfs: dict, ensembles: list | None = None):
+    """FRFs of several cases: ``/frf/f`` [Hz], ``/frf/H`` (n_cases, n_resp, n_freq), ``/frf/coherence``,
+    ``/frf/averages`` (each case's Welch averages); with ``ensembles`` (their labels, ``/frf/ensembles``) the FRFs
+    are those of a result's ensembles (``--ensemble``), one a case."""
     import h5py
 
     cases = sorted(frfs)
@@ -323,11 +345,12 @@ def write_frf_h5(path, frfs: dict, ensemble: str | None = None):
         g.create_dataset("H", data=np.stack([frfs[c].H for c in cases])).attrs["units"] = first.units
         g.create_dataset("coherence", data=np.stack([frfs[c].coherence for c in cases])).attrs["units"] = "-"
         g.create_dataset("cases", data=np.asarray(cases))
+        g.create_dataset("averages", data=np.asarray([frfs[c].n_averages for c in cases]))
         g.attrs.update(kind=first.kind, units=first.units, n_averages=first.n_averages, sample_rate=first.fs,
                        block_s=1.0 / first.df, window=str(first.window), estimator="H1 (Welch)",
                        labels=np.asarray(first.labels, dtype="S"))
-        if ensemble is not None:
-            g.attrs["ensemble"] = ensemble
+        if ensembles is not None:
+            g.create_dataset("ensembles", data=np.asarray(ensembles, dtype="S"))
     return path
 
 
@@ -355,13 +378,12 @@ def _frf_command(args) -> int:
     result = Path(args.result)
     _, force, acc, fs, names = read_acquisition(result)
     if args.ensemble:
-        frfs, ensemble = _h1_ensemble(args, result, force, acc, fs, names)
-        labels = [ensemble]
+        frfs, labels = _h1_ensemble(args, result, force, acc, fs, names)
     else:
         frfs = _h1_cases(args, force, acc, fs, names)
         labels = case_labels(result, len(force))
     prefix = Path(args.out) if args.out else result.with_name(result.stem)
-    h5_path = write_frf_h5(f"{prefix}_frf.h5", frfs, ensemble=labels[0] if args.ensemble else None)
+    h5_path = write_frf_h5(f"{prefix}_frf.h5", frfs, ensembles=labels if args.ensemble else None)
     md = [f"# Modes of {result.name}", "",
           f"H1 {args.kind} [{_units(args.kind)}], Welch: Hann, {args.block:g} s blocks, {100 * args.overlap:g} % "
           f"overlap, {frfs[min(frfs)].n_averages} averages, {1 / args.block:g} Hz lines, {fs:g} S/s; "
@@ -388,7 +410,7 @@ def _frf_command(args) -> int:
     if args.uff:
         for k, (c, frf) in enumerate(frfs.items()):
             write_frf_uff(args.uff, frf, binary=args.uff_binary, load_case_id=c, append=k > 0,
-                          description=f"warpdamp {result.name} " + (labels[0] if args.ensemble else f"case {c}"))
+                          description=f"warpdamp {result.name} " + (labels[c] if args.ensemble else f"case {c}"))
         print(f"wrote {args.uff}")
     return 0
 
