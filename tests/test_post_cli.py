@@ -32,16 +32,21 @@ def _acquisition(zeta, seed, duration=16.0, settle=0.5, fs_gen=10000.0):
     return a.t[:n], a.data[0, :n], a.data[1:, :n]
 
 
+def _write_acquisition(fh, cases):
+    """``/acquisition`` of the ``(t, force, acceleration)`` records ``cases`` (one a case) into the open file."""
+    g = fh.create_group("acquisition")
+    g.create_dataset("time", data=cases[0][0]).attrs["units"] = "s"
+    g.create_dataset("force", data=np.stack([c[1] for c in cases])).attrs["units"] = "N"
+    g.create_dataset("acceleration", data=np.stack([c[2] for c in cases])).attrs["units"] = "m/s^2"
+    g.attrs["sample_rate"] = 5000.0
+
+
 @pytest.fixture(scope="module")
 def result(tmp_path_factory):
     path = tmp_path_factory.mktemp("run") / "result.h5"
     cases = [_acquisition(ZETA_BARE, 1), _acquisition(ZETA_TREATED, 2)]
     with h5py.File(path, "w") as fh:
-        g = fh.create_group("acquisition")
-        g.create_dataset("time", data=cases[0][0]).attrs["units"] = "s"
-        g.create_dataset("force", data=np.stack([c[1] for c in cases])).attrs["units"] = "N"
-        g.create_dataset("acceleration", data=np.stack([c[2] for c in cases])).attrs["units"] = "m/s^2"
-        g.attrs["sample_rate"] = 5000.0
+        _write_acquisition(fh, cases)
         s = fh.create_group("sensors")
         s.create_dataset("positions", data=Y_SENSORS).attrs["units"] = "m"
         s.create_dataset("names", data=np.asarray([f"{i}Z" for i in range(1, 6)], dtype="S"))
@@ -240,11 +245,7 @@ def _seed_result(path, sweep, n_cases=3):
 
     cases = [_acquisition(ZETA_TREATED, seed, duration=5.0) for seed in range(1, n_cases + 1)]
     with h5py.File(path, "w") as fh:
-        g = fh.create_group("acquisition")
-        g.create_dataset("time", data=cases[0][0]).attrs["units"] = "s"
-        g.create_dataset("force", data=np.stack([c[1] for c in cases])).attrs["units"] = "N"
-        g.create_dataset("acceleration", data=np.stack([c[2] for c in cases])).attrs["units"] = "m/s^2"
-        g.attrs["sample_rate"] = 5000.0
+        _write_acquisition(fh, cases)
         fh.attrs["config_toml"] = warpdamp.load_config({"sweep": sweep}).to_toml()
     return path
 
