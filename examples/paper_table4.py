@@ -86,17 +86,15 @@ def _estimates(path: Path, args):
             except ValueError as exc:
                 raise ValueError(f"{path}, case {c}: {exc}") from None
         return out
-    from warpdamp.post.cli import ensemble_groups
-    from warpdamp.post.frf import h1_pooled
+    from warpdamp.post.cli import ensemble_frfs
 
     out = []
-    for g, (label, members) in enumerate(ensemble_groups(path, len(cases))):
-        b, _, _, fs, names, _, status = cases[members[0]]
-        try:
-            frf = h1_pooled([cases[c][1] for c in members], [cases[c][2] for c in members], fs, block_s=4.0,
-                            overlap=0.5, kind="accelerance", units="g/N", labels=names)
-        except ValueError as exc:
-            raise ValueError(f"{path}, {label}: {exc}") from None
+    try:
+        groups = ensemble_frfs(path, [c[1] for c in cases], [c[2] for c in cases], cases[0][3], cases[0][4])
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    for g, (label, members, frf) in enumerate(groups):
+        b, status = cases[members[0]][0], cases[members[0]][6]
         out.append((g, b, frf, sum(cases[c][5] for c in members), status, label))
     return out
 

@@ -247,23 +247,34 @@ def _check_welch(args):
 def _h1_ensemble(args, result, force, acc, fs, names):
     """For ``--ensemble``: ``({group: H1 of its cases' blocks pooled}, [group label])``, the groups those of
     :func:`ensemble_groups` (the cases that differ only in ``run.seed``)."""
-    from .frf import h1_pooled
-
     if args.case is not None:
         raise ConfigError("--ensemble", "pools the cases of the result; leave --case out")
     if args.averages is not None:
         raise ConfigError("--ensemble", "pools every block of every case; leave --averages out")
     _check_welch(args)
+    try:
+        groups = ensemble_frfs(result, force, acc, fs, names, block_s=args.block, overlap=args.overlap,
+                               kind=args.kind, units=_units(args.kind))
+    except ValueError as exc:
+        raise ConfigError("--block", str(exc)) from None
     frfs, labels = {}, []
-    for g, (label, members) in enumerate(ensemble_groups(result, force.shape[0])):
-        try:
-            frfs[g] = h1_pooled([force[c] for c in members], [acc[c] for c in members], fs, block_s=args.block,
-                                overlap=args.overlap, kind=args.kind, units=_units(args.kind), labels=names)
-        except ValueError as exc:
-            raise ConfigError("--block", str(exc)) from None
-        n = frfs[g].n_averages
+    for g, (label, _, frf) in enumerate(groups):
+        frfs[g] = frf
+        n = frf.n_averages
         labels.append(f"{label}, {n} average" + ("s" if n != 1 else ""))
     return frfs, labels
+
+
+def ensemble_frfs(path, force, acc, fs: float, names=(), block_s: float = 4.0, overlap: float = 0.5,
+                  kind: str = "accelerance", units: str = "g/N") -> list[tuple[str, list[int], FrfResult]]:
+    """The H1 of each ensemble of a result (:func:`ensemble_groups`; ``force`` (n_cases, n) [N] and ``acc``
+    (n_cases, n_sensors, n) [m/s^2] its acquisition), the group's Welch blocks pooled (:func:`.frf.h1_pooled`):
+    ``(label, case indices, FrfResult)`` per group. ValueError for a record shorter than a block."""
+    from .frf import h1_pooled
+
+    return [(label, members, h1_pooled([force[c] for c in members], [acc[c] for c in members], fs, block_s=block_s,
+                                       overlap=overlap, kind=kind, units=units, labels=names))
+            for label, members in ensemble_groups(path, len(force))]
 
 
 def ensemble_groups(path, n_cases: int) -> list[tuple[str, list[int]]]:
@@ -271,9 +282,6 @@ def ensemble_groups(path, n_cases: int) -> list[tuple[str, list[int]]]:
     sweep values agree on every key but ``run.seed`` (one system, independent records), in order of first
     appearance, each with its label (``ensemble of 16 cases: particles.per_cell = 28 (run.seed = 1, ..., 16)``).
     ResultFileError where the file holds no run config to read the sweep from."""
-
-    def text(v):
-        return f"{v:g}" if isinstance(v, (int, float)) and not isinstance(v, bool) else str(v)
 
     _, sweep = _case_sweep(path, n_cases)
     keys = [k for k in sweep if k != "run.seed"]
@@ -284,9 +292,9 @@ def ensemble_groups(path, n_cases: int) -> list[tuple[str, list[int]]]:
     for members in groups.values():
         label = f"ensemble of {len(members)} case" + ("s" if len(members) > 1 else "")
         if keys:
-            label += ": " + ", ".join(f"{k} = {text(sweep[k][members[0]])}" for k in keys)
+            label += ": " + ", ".join(f"{k} = {_value_text(sweep[k][members[0]])}" for k in keys)
         if "run.seed" in sweep:
-            label += f" (run.seed = {', '.join(text(sweep['run.seed'][c]) for c in members)})"
+            label += f" (run.seed = {', '.join(_value_text(sweep['run.seed'][c]) for c in members)})"
         out.append((label, members))
     return out
 
@@ -433,9 +441,13 @@ def case_labels(path, n_cases: int) -> list[str]:
         index, sweep = _case_sweep(path, n_cases)
     except ResultFileError:
         return [f"case {c}" for c in range(n_cases)]
-    return [f"case {k}" + (": " + ", ".join(f"{name} = {values[j]:g}" if isinstance(values[j], (int, float))
-                                            else f"{name} = {values[j]}" for name, values in sweep.items())
+    return [f"case {k}" + (": " + ", ".join(f"{name} = {_value_text(values[j])}" for name, values in sweep.items())
                            if sweep else "") for j, k in enumerate(index)]
+
+
+def _value_text(v) -> str:
+    """A sweep value as the labels print it (numbers by ``:g``)."""
+    return f"{v:g}" if isinstance(v, (int, float)) else str(v)
 
 
 def _load_any(path, args, case: int):
