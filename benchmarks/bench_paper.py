@@ -373,7 +373,7 @@ def main(argv=None):
                    help="subcycled runs: also time N launches of the particle kernel with no steps, and N of a kernel "
                         "that does nothing over the same blocks (one CUDA graph each): a launch's cost beyond its "
                         "steps")
-    p.add_argument("--layout", choices=("items", "owner", "compact"),
+    p.add_argument("--layout", choices=("items", "owner"),
                    help="contact layout of the subcycled kernel (default: SolverSubcycle's for the device)")
     p.add_argument("--variants", help="several subcycled runs in one process, LANES:PRECISION:CASES[:LAYOUT[:MINBLOCKS]][,...] "
                    "(e.g. 8:float64:1,4:float32:16:owner,1:float64:16:owner:10); --cases, --lanes, "

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|compact|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -149,18 +149,6 @@ for what in "${@:-all}"; do
       T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
         --drive-rms $rms --variants 8:float64:1:owner
     done ;;
-  esac
-  case $what in
-  compact)
-    # the compact layout (one warp a cell: each stage's touching contacts evaluated by the whole warp, 32 at a
-    # time) against the owner layout at one lane (the 16-case default) and the one-case default, alternating,
-    # twice; then its CUDA tests (against the owner layout's one lane)
-    for i in 1 2; do
-      T=${T1:-300} bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-        --variants 8:float64:1:owner,1:float64:16:owner:10,1:float64:16:compact:10,1:float32:16:compact:10,1:float64:1:compact
-    done
-    timeout 200 python3 -m pytest -q -p no:cacheprovider --rootdir "$repo" -c "$repo/pyproject.toml" --device cuda:0 \
-      "$repo/tests/test_subcycle.py" -k "compact or close_of_cases or riding" 2>&1 | tail -6 | tee "$OUT/pytest_cuda_compact.txt" ;;
   esac
   case $what in
   batch1)

@@ -84,17 +84,6 @@ _OFFW_BASE = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
 LIST_INTS = 2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES
 _LIST_INTS = wp.constant(LIST_INTS)
 _LIST_COUNT = wp.constant(2 * ITEM_CAPACITY + 2 * MAX_CELL_PARTICLES)
-#: the compact layout's touching contacts of a stage (a cell's, pairs from both sides): their codes take the last
-#: ``COMPACT_CAPACITY`` ints of the lists' room, its lists the rest (particle p's at p * lcap, lcap at most 31: a bit
-#: of a 32-bit mask per list entry); more touching contacts in a stage raise the lists' overflow flag
-COMPACT_CAPACITY = 288
-#: most particles per cell of the compact layout (one warp a cell, a thread a particle)
-COMPACT_PARTICLES = 32
-_COMPACT_CAP = wp.constant(COMPACT_CAPACITY)
-_COMPACT_BASE = wp.constant(LIST_INTS - COMPACT_CAPACITY)
-#: the compact layout's touch test is this much [m] wider than the contact law's (its kinematics decide whether a
-#: contact touches; the test only must not miss one to a different rounding)
-_TOUCH_MARGIN = wp.constant(wp.float64(1.0e-12))
 _TWO_FIFTHS = wp.constant(wp.float64(0.4))
 _P1 = wp.constant(2048)
 _P2 = wp.constant(2048 * 2048)
@@ -287,30 +276,6 @@ def _group_split_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
     both): the butterfly's first level trades halves, so that each later level moves three values, not six. The
     other half of a lane's result repeats the half it holds (NaN on the CPU's fibers, so that a kernel that read it
     fails its tests). All 32 lanes of the warp must take part."""
-    ...
-
-
-_LANE_TAKE = """
-wp::vec_t<6, wp::float64> r = v;
-#if defined(__CUDA_ARCH__)
-#pragma unroll
-for (int k = 0; k < 6; ++k) r[k] = __shfl_sync(0xffffffffu, v[k], src);
-#elif WP_TILE_BLOCK_DIM > 1
-static double xch[6 * WP_TILE_BLOCK_DIM];
-int t = wp_cpu_get_thread_idx();
-for (int k = 0; k < 6; ++k) xch[6 * t + k] = v[k];
-WP_TILE_SYNC();
-for (int k = 0; k < 6; ++k) r[k] = xch[6 * src + k];
-WP_TILE_SYNC();
-#endif
-return r;
-"""
-
-
-@wp.func_native(_LANE_TAKE)
-def _lane_take(v: _vec6d, src: wp.int32) -> _vec6d:
-    """``v`` of lane ``src`` of this thread's warp (a one-warp block on the CPU's fibers; a one-thread block returns
-    its own); all 32 lanes of the warp must take part."""
     ...
 
 
@@ -522,29 +487,6 @@ def _candidate(p: wp.int32, k: wp.int32, count: wp.int32, n_cand: wp.int32, skin
     gap = plane_offset[kp] - wp.dot(n_in, rel)
     if gap < ri + skin:
         return wp.int32(2)
-    return wp.int32(0)
-
-
-@wp.func
-def _touches(k: wp.int32, count: wp.int32, rd: wp.int32, pi: wp.vec3d, ri: wp.float64,
-             plane_normal: wp.array[wp.vec3d], plane_offset: wp.array[wp.float64], w: wp.float64, cs: wp.float64,
-             sn: wp.float64):
-    """Whether candidate ``k`` (a cell mate below ``count`` in shared state buffer ``rd``, else a plane of the cell at
-    heave ``w`` and tilt ``cs, sn``) may touch the particle at ``pi`` of radius ``ri`` (1 or 0): the overlap tests of
-    :func:`.contact.pair_overlap` and :func:`.contact.wall_overlap`, ``_TOUCH_MARGIN`` wider, without their roots."""
-    if k < count:
-        bk = k * _STRIDE
-        d = _sh_vec(bk + rd) - pi
-        dist2 = wp.dot(d, d)
-        reach = ri + _sh(bk + 36) + _TOUCH_MARGIN
-        if dist2 < reach * reach and dist2 > wp.float64(0.0):
-            return wp.int32(1)
-        return wp.int32(0)
-    kp = k - count
-    rel = pi - wp.vec3d(wp.float64(0.0), wp.float64(0.0), w)
-    gap = plane_offset[kp] - wp.dot(plane_normal[kp], contact.rotate_x(rel, cs, -sn))
-    if ri - gap > -_TOUCH_MARGIN:
-        return wp.int32(1)
     return wp.int32(0)
 
 
@@ -1051,18 +993,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
     joins in the same order; a launch must then have one thread per block. ``thread_slot`` > 0 makes another copy of the
     same kernel in a module of its own (CPU only: each copy holds its own static shared buffers, so that copies
     run concurrently on CPU threads, one slot per thread; see ``SolverSubcycle``'s ``threads``)."""
-    if layout not in ("items", "owner", "compact"):
-        raise ValueError(f"layout must be items, owner or compact, got {layout!r}")
-    if layout == "compact" and (lanes is None or int(lanes) != 1 or serial):
-        raise ValueError("the compact layout is one thread a particle (lanes 1) in blocks of one warp")
+    if layout not in ("items", "owner"):
+        raise ValueError(f"layout must be items or owner, got {layout!r}")
     if contact_precision not in ("float64", "float32"):
         raise ValueError(f"contact precision must be float64 or float32, got {contact_precision!r}")
     if lanes is not None and (int(lanes) < 1 or int(lanes) > 32 or int(lanes) & (int(lanes) - 1)):
         raise ValueError(f"lanes must be a power of two from 1 to 32, got {lanes!r}")
     key = (int(max_threads), int(min_blocks), str(contact_precision), bool(phase_clocks), id(law),
            0 if lanes is None else int(lanes), layout, bool(serial), int(thread_slot))
-    owner = layout in ("owner", "compact")
-    compact = layout == "compact"
+    owner = layout == "owner"
     clocks = bool(phase_clocks)
     fixed_lanes = key[5]
     if law is None:
@@ -1196,8 +1135,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             n_it = (n_cand + ln - 1) / ln
             # the owner layout's candidate lists: particle p's at p * lcap (the item region of the shared ints)
             lcap = wp.min(_LIST_INTS / wp.max(count, 1), _CODE)
-            if wp.static(compact):  # the lists' room less the stage's touching contacts, a mask bit an entry
-                lcap = wp.min(_COMPACT_BASE / wp.max(count, 1), 31)
             kpp = case_contact[case, 0]
             kpw = case_contact[case, 1]
             a_pp = case_contact[case, 2]
@@ -1413,115 +1350,6 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         # each particle's group evaluates its candidates (lane sub every lanes-th; a pair from both
                         # sides, each side its half of the pair's powers and energy), sums them, and its lanes advance
                         # it
-                        if wp.static(compact):
-                            # one warp a cell, a thread a particle. The touching contacts of the stage, found by a
-                            # cheap overlap test trip by trip over the lists (a ballot a trip), become the cell's
-                            # items, trip-major; all lanes evaluate them, 32 at a time, so that the law runs where a
-                            # contact touches, not wherever a lane's candidate of the trip does; each item's force
-                            # and torque reach its particle by a shuffle, in its list order (the sums of the owner
-                            # layout's one lane to the bit)
-                            n_my = wp.int32(0)
-                            pi = zv
-                            ri = zero
-                            if local < count:
-                                n_my = _shared_i32(_LIST_COUNT + local, 0, 0)
-                                pi = _sh_vec(local * _STRIDE + rd)
-                                ri = _sh(local * _STRIDE + 36)
-                            mine = wp.int32(0)  # bit e: the particle's list entry e touches
-                            n_tot = wp.int32(0)
-                            n_trips = wp.int32(0)
-                            for e in range(lcap):
-                                more = wp.int32(0)
-                                if e < n_my:
-                                    more = wp.int32(1)
-                                if _group_ballot(more, 32) == 0:
-                                    break
-                                t = wp.int32(0)
-                                k = wp.int32(0)
-                                if e < n_my:
-                                    k = _shared_i32(local * lcap + e, 0, 0)
-                                    t = _touches(k, count, rd, pi, ri, plane_normal, plane_offset, w, cs, sn)
-                                bits = _group_ballot(t, 32)
-                                if t != 0:
-                                    slot = n_tot + _popc_below(bits, local)
-                                    if slot < _COMPACT_CAP:
-                                        _shared_i32(_COMPACT_BASE + slot, local * _CODE + k, 1)
-                                    mine = mine | (1 << e)
-                                n_tot = n_tot + _popc_below(bits, 32)
-                                n_trips = e + 1
-                            if n_tot > _COMPACT_CAP:
-                                if local == 0:
-                                    wp.atomic_add(flag_out, 1, 1)
-                                n_tot = _COMPACT_CAP
-                            block_sync()
-                            f = zv
-                            tq = zv
-                            for i0 in range(0, n_tot, 32):
-                                it = i0 + local
-                                fi = zv
-                                ti = zv
-                                if it < n_tot:
-                                    code = _shared_i32(_COMPACT_BASE + it, 0, 0)
-                                    q = code / _CODE
-                                    k = code - q * _CODE
-                                    bq = q * _STRIDE
-                                    qi = _sh_vec(bq + rd)
-                                    qv = _sh_vec(bq + rd + 3)
-                                    qw = _sh_vec(bq + rd + 6)
-                                    qr = _sh(bq + 36)
-                                    qm = _sh(bq + 37)
-                                    if wp.static(lean32):
-                                        kn_w = kn_wc32
-                                        eta_w = eta_wc32
-                                        if uniform == 0:
-                                            kn_w, eta_w = contact_f32.wall_constants(kpw32, a_pw32, wp.float32(qr),
-                                                                                     wp.float32(qm))
-                                        kq = _kinematics32(k, count, rd, qi, qv, contact_f32.to_f32(qw), qr,
-                                                            wp.float32(qr), wp.float32(qm), plane_normal,
-                                                            plane_offset, w, cs, sn, wd, thd, kpp32, a_pp32, mu_pp32,
-                                                            kn_w, eta_w, mu_pw32, half, uniform, kn_c32, eta_c32,
-                                                            me_c32)
-                                        touch, nrm, delta, v_rel, kn, eta, me, mu, arm_i, arm, hw = kq
-                                        fi, ti, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact32(
-                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, me, mu, rate32,
-                                            arm_i, arm, hw, bh, wd, thd, zv, zv, i_pn, i_pf, i_u, i_fz, i_mx, i_pz,
-                                            i_pm)
-                                    else:
-                                        kq = _kinematics(k, count, rd, qi, qv, qw, qr, qm, plane_normal, plane_offset,
-                                                          w, cs, sn, wd, thd, kpp, a_pp, mu_pp, kpw, a_pw, mu_pw,
-                                                          half, uniform, kn_c, eta_c, me_c, kn_wc, eta_wc)
-                                        touch, nrm, delta, v_rel, kn, eta, m_eff, arm_i, arm_j, arm, mu, hw = kq
-                                        fi, ti, i_pn, i_pf, i_u, i_fz, i_mx, i_pz, i_pm, fc = _add_contact(
-                                            touch, k >= count, last, nrm, delta, v_rel, kn, eta, mu, m_eff,
-                                            friction_rate, arm_i, arm, hw, bh, wd, thd, zv, zv, i_pn, i_pf, i_u, i_fz,
-                                            i_mx, i_pz, i_pm)
-                                res = _vec6d(fi[0], fi[1], fi[2], ti[0], ti[1], ti[2])
-                                # the trips whose items this round holds: each particle takes its own (one a trip)
-                                t0 = wp.int32(0)
-                                for e in range(n_trips):
-                                    my_e = (mine >> e) & 1
-                                    bits = _group_ballot(my_e, 32)
-                                    n_e = _popc_below(bits, 32)
-                                    if t0 < i0 + 32 and t0 + n_e > i0:
-                                        src = t0 + _popc_below(bits, local) - i0
-                                        take = my_e != 0 and src >= 0 and src < 32
-                                        if not take:
-                                            src = local
-                                        got = _lane_take(res, src)
-                                        if take:
-                                            f = f + wp.vec3d(got[0], got[1], got[2])
-                                            tq = tq + wp.vec3d(got[3], got[4], got[5])
-                                    t0 = t0 + n_e
-                            if local < count and not ev:
-                                _advance_parts(local, 0, 1, rd, wr, s, f, tq, b, h6, dt, gravity, v_lim, flag_out)
-                            block_sync()
-                            if wp.static(clocks):
-                                t_now = _clock()
-                                ck2 = ck2 + (t_now - t_last)
-                                t_last = t_now
-                            if ev:
-                                break
-                            continue
                         if wp.static(serial):
                             # one thread runs the block (the CPU): each pair once, from its lower particle, whose
                             # reaction waits in the item buffer for the higher one (the sums in the same order)

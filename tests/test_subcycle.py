@@ -245,57 +245,6 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     assert np.array_equal(a.step.numpy(), b.step.numpy())
 
 
-@pytest.mark.parametrize("precision", ["float64", "float32"])
-def test_compact_layout_sums_the_owner_layouts_contacts_to_the_bit(device, precision):
-    """The compact layout (one warp a cell: each stage's touching contacts found by an overlap test, evaluated by
-    the whole warp, 32 at a time, and shuffled back to their particles in list order) against the owner layout at
-    one lane a particle, which evaluates every candidate in its own thread: the same contacts summed in the same
-    order, so the particles and modes are bitwise equal on the CPU's fibers after 1000 steps of a driven 28-ball
-    bed (a contact the test missed or counted twice would part them at once; only the cell integrals, summed over
-    other lanes, differ, in their last bits); within 1e-9 on CUDA. Either law."""
-    import warp as wp
-
-    model, st = _settled(per_cell=28, device=device)
-    a, b = model.copy_state(st), model.copy_state(st)
-    saved = wp.config.enable_cpu_blocks
-    wp.config.enable_cpu_blocks = True
-    try:
-        owner = SolverSubcycle(model, n_sub=5, lanes=1, layout="owner", contact_precision=precision)
-        compact = SolverSubcycle(model, n_sub=5, layout="compact", contact_precision=precision)
-        assert (compact.layout, compact.lanes, compact.block_dim) == ("compact", 1, 32)
-        owner.step(a, 1000)
-        compact.step(b, 1000)
-        compact.check()
-    finally:
-        wp.config.enable_cpu_blocks = saved
-    assert np.max(np.abs(a.particle_q.numpy() - st.particle_q.numpy())) > 1e-7  # the bed moved
-    _assert_same_run(a, b, ("particle_q", "particle_qd", "particle_w", "modal_q", "modal_qd"), device)
-    ea, eb = a.energy.numpy(), b.energy.numpy()
-    assert np.max(np.abs(ea - eb)) <= 1e-12 * np.max(np.abs(ea))
-
-
-def test_compact_layout_is_one_lane_in_one_warp():
-    """The compact layout takes one lane a particle and cells of at most 32 particles (clear errors otherwise); on
-    one-thread blocks (the CPU without fibers) it is the owner layout's serial kernel."""
-    import warp as wp
-
-    model, _ = _settled()
-    assert SolverSubcycle(model, n_sub=5, layout="compact").layout == "owner"
-    saved = wp.config.enable_cpu_blocks
-    wp.config.enable_cpu_blocks = True
-    try:
-        with pytest.raises(ValueError, match="one lane a particle"):
-            SolverSubcycle(model, n_sub=5, lanes=2, layout="compact")
-        big, _, _ = build(warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80]},
-                                                "particles": {"per_cell": 36, "radius": 0.001}}), "cpu")
-        with pytest.raises(ValueError, match="at most 32 particles"):
-            SolverSubcycle(big, n_sub=5, lanes=1, layout="compact")
-    finally:
-        wp.config.enable_cpu_blocks = saved
-    with pytest.raises(ValueError, match="items, owner or compact"):
-        SolverSubcycle(model, layout="pairs")
-
-
 def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
     """Settling (cells at rest) runs the subcycled particle kernel alone; it must give the per-stage
     solver's settle: bitwise on the CPU (same RK4, same contacts in the same order), to round-off on CUDA."""

@@ -98,7 +98,7 @@ SCHEMA = {
         "subcycle_steps": (10, _POS),  # [-] coupling "subcycle": particle steps per beam update
         "lanes": (0, _NONNEG),  # [-] coupling "subcycle" on CUDA: threads per particle, a power of 2 up to 32 (0: automatic)
         "contact_precision": ("float64", ("float64", "float32")),  # coupling "subcycle": contact-law arithmetic
-        "contact_layout": ("auto", ("auto", "items", "owner", "compact")),  # coupling "subcycle": the particle kernel's contact work
+        "contact_layout": ("auto", ("auto", "items", "owner")),  # coupling "subcycle": the particle kernel's contact work
         # coupling "subcycle": contact-list skin [m] and steps between list rebuilds (0: automatic, a tenth of the
         # smallest radius and min(subcycle_steps, 5); the item layout a fifth and 10). A particle faster than
         # skin / (4 list_steps dt) stops the run (5 m/s for 1 mm balls): raise the skin or rebuild more often

@@ -334,10 +334,7 @@ class SolverSubcycle:
             :func:`warpdamp.kernels.subcycle.subcycle_particles_kernel`)
         layout: the particle kernel's contact layout, "items" (each pair of cell mates evaluated once, then
             summed per particle) or "owner" (each particle's lanes evaluate its own candidates, pairs from both
-            sides, and advance it: one barrier per stage) or "compact" (one warp a cell, a thread a particle: the
-            owner layout's lists, whose touching contacts at each stage, found by an overlap test, are evaluated 32
-            at a time by the whole warp and summed per particle in list order; cells of at most 32 particles; on
-            one-thread blocks, the CPU, it is the owner layout); the same physics in each, bitwise on the CPU.
+            sides, and advance it: one barrier per stage); the same physics either way, bitwise on the CPU.
             Default: "owner" (on the CPU one lane: no item pass, 22 % faster; on an H200 9 % faster for one
             case and 2.1x for 16, benchmarks/RESULTS.md)
         threads: on the CPU, the cells' particle work of a launch split over this many threads (contiguous ranges
@@ -357,7 +354,6 @@ class SolverSubcycle:
                  threads: int | None = None):
         from .kernels.subcycle import (
             CLOCK_COLUMNS,
-            COMPACT_PARTICLES,
             INTERVAL_COLUMNS,
             MAX_BLOCK,
             MAX_CANDIDATES,
@@ -384,21 +380,9 @@ class SolverSubcycle:
                              "and needs the per-stage coupling (run.coupling = \"stage\")")
         cuda = model.device.is_cuda
         # thread blocks: CUDA, or (for tests of the CUDA algorithm) CPU blocks of cooperative fibers
+        blocks = cuda or (bool(wp.config.enable_cpu_blocks) and lanes is not None)
         if layout is None:
             layout = "owner"
-        blocks = cuda or (bool(wp.config.enable_cpu_blocks) and (lanes is not None or layout == "compact"))
-        if layout not in ("items", "owner", "compact"):
-            raise ValueError(f"layout must be items, owner or compact, got {layout!r}")
-        if layout == "compact":
-            if not blocks:  # one-thread blocks: the owner layout's serial kernel evaluates only touching contacts
-                layout = "owner"
-            elif max_count > COMPACT_PARTICLES:
-                raise ValueError(f"the compact contact layout holds at most {COMPACT_PARTICLES} particles per cell "
-                                 f"(one warp a cell); this model has {max_count} in a cell: take the owner layout")
-            else:
-                if lanes is not None and int(lanes) != 1:
-                    raise ValueError(f"the compact contact layout takes one lane a particle, got lanes={lanes}")
-                lanes = 1
         if lanes is None:
             lanes = default_lanes(model.n_cells, model.n_cases, max_count, layout,
                                   model.device.sm_count if cuda else 0)
