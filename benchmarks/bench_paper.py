@@ -153,16 +153,20 @@ def launch_timeline(clock: np.ndarray) -> dict:
     span (entry to exit), and its critical span (first entry to last exit) less the mean span (what the launch
     loses to its slowest block, the close it runs and the entries' spread); medians over the launches, each but the
     last (whose period is unknown), without the sample launches (an eval-only launch: its blocks' mean span under
-    half the median). Also how many distinct cells finished a launch last, and the most frequent one's share."""
-    from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
+    half the median). Each block's arrival at its case's counter (its particle work done) parts the critical span:
+    the last arrival less the blocks' mean arrival (the slowest cell's lateness) and the last-exiting block's exit
+    less its arrival (the close it ran, as the case's last block, and the launch's count). Also how many distinct
+    cells finished a launch last, the most frequent one and its share."""
+    from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES, TIMELINE_STRIDE
 
     counts = clock[:, LAUNCH_COUNT_COLUMN]
     n = int(counts.min())
     if n < 3 or not np.all(counts == n):
         return {}
     k = np.arange(max(0, n - TIMELINE_LAUNCHES), n)
-    cols = TIMELINE_COLUMN + 2 * (k % TIMELINE_LAUNCHES)
+    cols = TIMELINE_COLUMN + TIMELINE_STRIDE * (k % TIMELINE_LAUNCHES)
     entry, exit_ = clock[:, cols].astype(np.float64), clock[:, cols + 1].astype(np.float64)
+    done = clock[:, cols + 2].astype(np.float64)
     if not exit_.any():  # the CPU's (no global timer)
         return {}
     span = exit_ - entry
@@ -179,11 +183,18 @@ def launch_timeline(clock: np.ndarray) -> dict:
         "longest span": span.max(axis=0)[:-1][keep],
         "critical less mean span": (last_exit - first - mean_span)[:-1][keep],
     }
-    lastcell = exit_.argmax(axis=0)[:-1][keep]
-    share = np.bincount(lastcell).max() / max(len(lastcell), 1)
+    last_block = exit_.argmax(axis=0)
+    if done.any():
+        cols_k = np.arange(exit_.shape[1])
+        rows["last arrival less mean arrival"] = (done.max(axis=0) - done.mean(axis=0))[:-1][keep]
+        rows["last block's close"] = (exit_[last_block, cols_k] - done[last_block, cols_k])[:-1][keep]
+    lastcell = last_block[:-1][keep]
+    tally = np.bincount(lastcell)
     return {"timeline_launches": int(keep.sum()),
             "timeline_ns": {key: float(np.median(v)) for key, v in rows.items()},
-            "timeline_last_cells": int(len(np.unique(lastcell))), "timeline_last_cell_share": float(share)}
+            "timeline_last_cells": int(len(np.unique(lastcell))),
+            "timeline_last_cell_share": float(tally.max() / max(len(lastcell), 1)),
+            "timeline_last_cell": int(tally.argmax())}
 
 
 def boundary_probe(solver, model, state, n: int, graph: bool = True) -> dict:
@@ -439,7 +450,8 @@ def _report(a, r):
     if "timeline_ns" in r:
         print(f"  launch timeline, median ns over {r['timeline_launches']} launches: " + ", ".join(
             f"{k} {v:.0f}" for k, v in r["timeline_ns"].items()) + f"; {r['timeline_last_cells']} distinct cells "
-            f"finished last, the most frequent {100 * r['timeline_last_cell_share']:.0f} % of the launches")
+            f"finished last, the most frequent (cell {r['timeline_last_cell']}) "
+            f"{100 * r['timeline_last_cell_share']:.0f} % of the launches")
     if "empty_launch_us" in r:
         print(f"  a launch beyond its steps ({r['boundary_launches']} in a row): {r['empty_launch_us']:.2f} us with "
               f"no steps (start, load, write-back; state " + ("unchanged" if r["empty_launch_keeps_state"] else

@@ -144,7 +144,9 @@ for what in "${@:-all}"; do
     # the launch timeline of one case on a seated bed (0.1 N RMS: ~111 touching contacts in every cell, the busiest
     # 1.1x the mean, benchmarks/contact_activity.py) beside the paper's 10 N (~16 a cell, the busiest 3x): if a
     # cell's span is set by its warps' running the contact law, the seated bed's mean span comes up to the driven
-    # bed's longest and the period stays
+    # bed's longest and the period stays (2026-12-24 evening: it did not; the timeline now also splits the critical
+    # span into the slowest cell's lateness and the close its last block runs, which the phase clocks put at ~10-13
+    # us an interval)
     for rms in 10 0.1; do
       T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
         --drive-rms $rms --variants 8:float64:1:owner

@@ -366,16 +366,19 @@ def _globaltimer() -> wp.int64:
 #: "stage items"; its "stage sums" stay 0. On the CPU every column stays 0.
 CLOCK_PHASES = ("start", "load", "list rebuilds", "stage items", "stage sums", "write-back", "close", "total",
                 "gap [ns]")
-#: launches of a cell block whose global-timer entry and exit the phase clocks keep (a ring: the last ones)
+#: launches of a cell block whose global-timer entry, arrival and exit the phase clocks keep (a ring: the last ones)
 TIMELINE_LAUNCHES = 64
+#: global-timer values a launch of the timeline keeps per block: its entry, its exit, and its arrival at the case's
+#: counter (its particle work and integrals done; for the case's last block, the close follows)
+TIMELINE_STRIDE = 3
 #: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
-#: gap's bookkeeping), the block's launch count, and the timeline: the global timer at the entry and at the exit of
-#: its launch ``n`` [ns] in columns ``TIMELINE_COLUMN + 2 * (n % TIMELINE_LAUNCHES)`` and the one after (each
-#: launch's spread over its blocks, its boundary to the next: ``bench_paper.py --phase-clocks``). On the CPU the
-#: launch count counts, every other column stays 0.
+#: gap's bookkeeping), the block's launch count, and the timeline: the global timer at the entry, the exit and the
+#: arrival of its launch ``n`` [ns] in columns ``TIMELINE_COLUMN + TIMELINE_STRIDE * (n % TIMELINE_LAUNCHES)`` and the
+#: two after (each launch's spread over its blocks, its boundary to the next, its close: ``bench_paper.py
+#: --phase-clocks``). On the CPU the launch count counts, every other column stays 0.
 LAUNCH_COUNT_COLUMN = len(CLOCK_PHASES) + 1
 TIMELINE_COLUMN = LAUNCH_COUNT_COLUMN + 1
-CLOCK_COLUMNS = TIMELINE_COLUMN + 2 * TIMELINE_LAUNCHES
+CLOCK_COLUMNS = TIMELINE_COLUMN + TIMELINE_STRIDE * TIMELINE_LAUNCHES
 
 
 @wp.func
@@ -1108,6 +1111,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             c, local = wp.tid()
             t_entry = wp.int64(0)
             g_entry = wp.int64(0)
+            g_done = wp.int64(0)
             if wp.static(clocks):
                 t_entry = _clock()
                 g_entry = _globaltimer()
@@ -1600,6 +1604,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
+            if wp.static(clocks):
+                g_done = _globaltimer()
             if close != 0 or sampling:
                 # the last of the case's blocks (its cells and its case block) to get here closes its interval or
                 # writes its sample
@@ -1657,9 +1663,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     g_exit = _globaltimer()
                     clock_out[c, 9] = g_exit
                     n_launch = clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)]
-                    slot = wp.static(TIMELINE_COLUMN) + 2 * wp.int32(n_launch % wp.int64(wp.static(TIMELINE_LAUNCHES)))
+                    slot = wp.static(TIMELINE_COLUMN) + wp.static(TIMELINE_STRIDE) * wp.int32(
+                        n_launch % wp.int64(wp.static(TIMELINE_LAUNCHES)))
                     clock_out[c, slot] = g_entry
                     clock_out[c, slot + 1] = g_exit
+                    clock_out[c, slot + 2] = g_done
                     clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)] = n_launch + wp.int64(1)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",

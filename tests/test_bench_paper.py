@@ -96,9 +96,11 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     k - 1's, and launch 60 a sample launch (10 ns spans), which is left out. The medians are those of the kept
     launches 6-68 (the ring's 64 but the last, less the sample launch): the period's 1000 + 10 * 37.5, the
     boundary 280 ns less, the entries' spread 20, the mean span 600, the longest 700, and the critical span less
-    the mean 120; cell 2 finishes every launch last. A ring read in slot order, not launch order, shifts the
-    period's median."""
-    from warpdamp.kernels.subcycle import CLOCK_COLUMNS, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
+    the mean 120; cell 2 finishes every launch last. Each block arrives at its counter 5 ns before its exit, but
+    cell 2 100 ns before (its close): the last arrival (620) less the mean (1720 / 3) and cell 2's close of 100. A
+    ring read in slot order, not launch order, shifts the period's median."""
+    from warpdamp.kernels.subcycle import (CLOCK_COLUMNS, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES,
+                                           TIMELINE_STRIDE)
 
     n = 70
     ck = np.zeros((3, CLOCK_COLUMNS), dtype=np.int64)
@@ -107,10 +109,11 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     for k in range(n):
         if k:
             start += 1000 + 10 * k
-        col = TIMELINE_COLUMN + 2 * (k % TIMELINE_LAUNCHES)
-        for c, (off, span) in enumerate(zip((0, 10, 20), (500, 600, 700))):
+        col = TIMELINE_COLUMN + TIMELINE_STRIDE * (k % TIMELINE_LAUNCHES)
+        for c, (off, span, tail) in enumerate(zip((0, 10, 20), (500, 600, 700), (5, 5, 100))):
             ck[c, col] = start + off
             ck[c, col + 1] = start + off + (10 if k == 60 else span)
+            ck[c, col + 2] = start + off + (5 if k == 60 else span - tail)
     t = _bench_module().launch_timeline(ck)
     assert t["timeline_launches"] == 62
     ns = t["timeline_ns"]
@@ -118,7 +121,9 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     assert ns["boundary"] == pytest.approx(1000 + 10 * 37.5 - 720)
     assert ns["entry spread"] == 20 and ns["mean span"] == 600 and ns["longest span"] == 700
     assert ns["critical less mean span"] == 120
-    assert t["timeline_last_cells"] == 1 and t["timeline_last_cell_share"] == 1.0
+    assert ns["last arrival less mean arrival"] == pytest.approx(620 - 1720 / 3)
+    assert ns["last block's close"] == 100
+    assert t["timeline_last_cells"] == 1 and t["timeline_last_cell_share"] == 1.0 and t["timeline_last_cell"] == 2
     # cells whose launch counts differ (a table of several solvers, or a cut run) give no timeline, nor a table
     # whose timer read 0 (the CPU's)
     ck[0, LAUNCH_COUNT_COLUMN] = n - 1

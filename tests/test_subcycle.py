@@ -621,7 +621,7 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
     count up, the gap's bookkeeping holds the last exit and the timeline each block's entries and exits). Its CUDA
     build compiles for sm_90 with NVRTC here."""
     from warpdamp.kernels.subcycle import (CLOCK_COLUMNS, CLOCK_PHASES, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN,
-                                           TIMELINE_LAUNCHES, subcycle_particles_kernel)
+                                           TIMELINE_LAUNCHES, TIMELINE_STRIDE, subcycle_particles_kernel)
 
     model, st = _settled(device=device)
     a, b = model.copy_state(st), model.copy_state(st)
@@ -640,11 +640,13 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         total, gap = CLOCK_PHASES.index("total"), CLOCK_PHASES.index("gap [ns]")
         assert np.all(ck[:, total] > ck[:, CLOCK_PHASES.index("start")]) and np.all(ck[:, gap] > 0)
         assert np.all(ck[:, len(CLOCK_PHASES)] > 0)
-        # the timeline's ring holds the 41 launches in its first slots (the rest empty), each block's exit after its
-        # entry and before its next entry
+        # the timeline's ring holds the 41 launches in its first slots (the rest empty), each block's arrival at
+        # its counter between its entry and its exit, and its exit before its next entry
         assert 41 < TIMELINE_LAUNCHES
-        entry, exit_ = ck[:, TIMELINE_COLUMN::2], ck[:, TIMELINE_COLUMN + 1::2]
-        assert np.all(entry[:, :41] > 0) and np.all(exit_[:, :41] >= entry[:, :41])
+        ring = ck[:, TIMELINE_COLUMN:].reshape(model.n_cells, TIMELINE_LAUNCHES, TIMELINE_STRIDE)
+        entry, exit_, done = ring[..., 0], ring[..., 1], ring[..., 2]
+        assert np.all(entry[:, :41] > 0) and np.all(exit_[:, :41] >= done[:, :41])
+        assert np.all(done[:, :41] >= entry[:, :41])
         assert np.all(entry[:, 1:41] > exit_[:, :40]) and not entry[:, 41:].any()
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
