@@ -155,7 +155,9 @@ def launch_timeline(clock: np.ndarray) -> dict:
     last (whose period is unknown), without the sample launches (an eval-only launch: its blocks' mean span under
     half the median). Each block's arrival at its case's counter (its particle work done) parts the critical span:
     the last arrival less the blocks' mean arrival (the slowest cell's lateness) and the last-exiting block's exit
-    less its arrival (the close it ran, as the case's last block, and the launch's count). Also how many distinct
+    less its arrival (the close it ran, as the case's last block, and the launch's count), and, over the launches
+    whose last block closed its case, the close's parts: the counter (fence, count, barrier), the sums, the modes'
+    update, the ledger with the launch's count. Also how many distinct
     cells finished a launch last, the most frequent one and its share."""
     from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES, TIMELINE_STRIDE
 
@@ -167,6 +169,7 @@ def launch_timeline(clock: np.ndarray) -> dict:
     cols = TIMELINE_COLUMN + TIMELINE_STRIDE * (k % TIMELINE_LAUNCHES)
     entry, exit_ = clock[:, cols].astype(np.float64), clock[:, cols + 1].astype(np.float64)
     done = clock[:, cols + 2].astype(np.float64)
+    passed, sums, modes = (clock[:, cols + j].astype(np.float64) for j in (3, 4, 5))
     if not exit_.any():  # the CPU's (no global timer)
         return {}
     span = exit_ - entry
@@ -188,6 +191,13 @@ def launch_timeline(clock: np.ndarray) -> dict:
         cols_k = np.arange(exit_.shape[1])
         rows["last arrival less mean arrival"] = (done.max(axis=0) - done.mean(axis=0))[:-1][keep]
         rows["last block's close"] = (exit_[last_block, cols_k] - done[last_block, cols_k])[:-1][keep]
+        # the close's parts where the last block closed its case (its sums' end stamped)
+        closed = (sums[last_block, cols_k] > 0)[:-1] & keep
+        if closed.any():
+            at = (last_block, cols_k)
+            for key, a, b in (("close: counter", done, passed), ("close: sums", passed, sums),
+                              ("close: modes", sums, modes), ("close: ledger and count", modes, exit_)):
+                rows[key] = (b[at] - a[at])[:-1][closed]
     lastcell = last_block[:-1][keep]
     tally = np.bincount(lastcell)
     return {"timeline_launches": int(keep.sum()),

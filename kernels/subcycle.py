@@ -368,14 +368,15 @@ CLOCK_PHASES = ("start", "load", "list rebuilds", "stage items", "stage sums", "
                 "gap [ns]")
 #: launches of a cell block whose global-timer entry, arrival and exit the phase clocks keep (a ring: the last ones)
 TIMELINE_LAUNCHES = 64
-#: global-timer values a launch of the timeline keeps per block: its entry, its exit, and its arrival at the case's
-#: counter (its particle work and integrals done; for the case's last block, the close follows)
-TIMELINE_STRIDE = 3
+#: global-timer values a launch of the timeline keeps per block: its entry, its exit, its arrival at the case's
+#: counter (its particle work and integrals done), its passing of the counter (the fence, the count and the barrier
+#: after it), and, in the block that closes its case, the ends of the close's sums (:func:`_close_sums`) and of its
+#: modes' update (:func:`_close_modes`; the ledger, the launch's count and the exit follow); 0 where a block has none
+TIMELINE_STRIDE = 6
 #: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
-#: gap's bookkeeping), the block's launch count, and the timeline: the global timer at the entry, the exit and the
-#: arrival of its launch ``n`` [ns] in columns ``TIMELINE_COLUMN + TIMELINE_STRIDE * (n % TIMELINE_LAUNCHES)`` and the
-#: two after (each launch's spread over its blocks, its boundary to the next, its close: ``bench_paper.py
-#: --phase-clocks``). On the CPU the launch count counts, every other column stays 0.
+#: gap's bookkeeping), the block's launch count, and the timeline: the global timer values of ``TIMELINE_STRIDE`` of
+#: its launch ``n`` [ns] from column ``TIMELINE_COLUMN + TIMELINE_STRIDE * (n % TIMELINE_LAUNCHES)`` (each launch's
+#: spread over its blocks, its boundary to the next, its close: ``bench_paper.py --phase-clocks``). On the CPU the launch count counts, every other column stays 0.
 LAUNCH_COUNT_COLUMN = len(CLOCK_PHASES) + 1
 TIMELINE_COLUMN = LAUNCH_COUNT_COLUMN + 1
 CLOCK_COLUMNS = TIMELINE_COLUMN + TIMELINE_STRIDE * TIMELINE_LAUNCHES
@@ -796,40 +797,32 @@ def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
 
 
 @wp.func
-def _close_case(
+def _close_sums(
     case: wp.int32,
     local: wp.int32,
     n_sub: wp.int32,
     dt: wp.float64,
+    n_modes: wp.int32,
     case_cell_start: wp.array[wp.int32],
     case_cell_count: wp.array[wp.int32],
     cell_psi: wp.array2d[wp.float64],
     cell_dpsi: wp.array2d[wp.float64],
-    modal_omega: wp.array2d[wp.float64],
-    modal_zeta: wp.array2d[wp.float64],
-    modal_mass: wp.array2d[wp.float64],
-    drive_psi: wp.array2d[wp.float64],
     drive_samples: wp.array2d[wp.float64],
     drive_rate: wp.float64,
     moment_feedback: wp.float64,
-    propagator: wp.array3d[wp.float64],
-    quadrature: wp.array4d[wp.float64],
     step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
-    modal_q: wp.array2d[wp.float64],
-    modal_qd: wp.array2d[wp.float64],
-    modal_qdd: wp.array2d[wp.float64],
-    energy: wp.array2d[wp.float64],
 ):
-    """The close of case ``case``'s interval, by the block (all its threads) that finished the case's interval last:
-    the exact (first-order-hold) update of every mode over the interval under the drive, linear between the
-    interval ends, plus the interval-mean cell loads (``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2),
-    Gamma_1 (2))`` of ``x = (q, q_d)``), the modal accelerations at the interval end (the next predictor's), and
-    the interval's ledger terms added to ``energy[case]``. The cells' integrals, written by other blocks of the
-    launch, are read by atomics (at the device's coherence point); the block's shared particle buffer holds the
-    reductions."""
+    """The first part of the close of case ``case``'s interval, by the block (all its threads) that finished the
+    case's interval last; the three parts (this one, :func:`_close_modes`, :func:`_close_ledger`) make the exact
+    (first-order-hold) update of every mode over the interval under the drive, linear between the interval ends,
+    plus the interval-mean cell loads (``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2), Gamma_1 (2))`` of
+    ``x = (q, q_d)``), the modal accelerations at the interval end (the next predictor's), and the interval's ledger
+    terms added to ``energy[case]``. This part sums the cells' integrals, written by other blocks of the launch and
+    read by atomics (at the device's coherence point): the modal impulses of the ``n_modes`` modes and the ledger's
+    cell terms into the block's shared particle buffer, ending at a block barrier; it returns the drive [N] at the
+    interval's ends."""
     nb = wp.block_dim()
-    n_modes = modal_q.shape[1]
     zero = wp.float64(0.0)
     c0 = case_cell_start[case]
     n_c = case_cell_count[case]
@@ -867,6 +860,34 @@ def _close_case(
         if local == 0:
             _store_sums(ch, tot_m[0], n_modes - ch)
     block_sync()
+    return f0, f1
+
+
+@wp.func
+def _close_modes(
+    case: wp.int32,
+    local: wp.int32,
+    n_sub: wp.int32,
+    dt: wp.float64,
+    f0: wp.float64,
+    f1: wp.float64,
+    modal_omega: wp.array2d[wp.float64],
+    modal_zeta: wp.array2d[wp.float64],
+    modal_mass: wp.array2d[wp.float64],
+    drive_psi: wp.array2d[wp.float64],
+    propagator: wp.array3d[wp.float64],
+    quadrature: wp.array4d[wp.float64],
+    modal_q: wp.array2d[wp.float64],
+    modal_qd: wp.array2d[wp.float64],
+    modal_qdd: wp.array2d[wp.float64],
+):
+    """The second part of the close (:func:`_close_sums`): every mode's update over the interval from the sums of the first part
+    (in the shared particle buffer) and the drive ``f0``, ``f1`` [N] at the interval's ends, its drive work and modal
+    damping into the shared buffer; ends at a block barrier."""
+    nb = wp.block_dim()
+    n_modes = modal_q.shape[1]
+    zero = wp.float64(0.0)
+    interval = wp.float64(n_sub) * dt
     hh = wp.float64(0.5) * interval
     for m in range(local, n_modes, nb):
         load = _shared_f64(m, zero, 0) / interval  # interval-mean modal load of the cells [N]
@@ -902,6 +923,15 @@ def _close_case(
         _shared_f64(n_modes + 5 + 2 * m, interval * drive_psi[case, m] * dw, 1)
         _shared_f64(n_modes + 6 + 2 * m, interval * two_zeta_om * mass * dm, 1)
     block_sync()
+
+
+@wp.func
+def _close_ledger(case: wp.int32, local: wp.int32, n_sub: wp.int32, dt: wp.float64, f0: wp.float64, f1: wp.float64,
+                  n_modes: wp.int32, energy: wp.array2d[wp.float64]):
+    """The third part of the close (:func:`_close_sums`): the interval's ledger terms added to ``energy[case]`` (thread 0)."""
+    zero = wp.float64(0.0)
+    interval = wp.float64(n_sub) * dt
+    hh = wp.float64(0.5) * interval
     if local == 0:
         # the ledger's 8 terms all read before any is written (one round trip, not one per term: see above)
         e0 = energy[case, 0]
@@ -944,7 +974,7 @@ def _sample_case(
 ):
     """Row ``row`` of case ``case``'s record, by the block that finished the case's sample launch last: its modal
     state and ledger, and the sums over its cells of ``cell_sample[c] = (F_z, M_x, kinetic, potential, elastic)``
-    (read by atomics, as :func:`_close_case` reads the integrals), in the columns of ``record_sample``."""
+    (read by atomics, as :func:`_close_sums` reads the integrals), in the columns of ``record_sample``."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     for m in range(local, modal_q.shape[1], nb):
@@ -1099,7 +1129,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             With ``close`` the launch also closes the interval: its grid is the ``n_cells`` cell blocks and one
             block per case after them (which moves no particle, so that a case without cells closes too), and
             the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
-            updates the case's modes, modal accelerations and ledger (:func:`_close_case`); the last block of
+            updates the case's modes, modal accelerations and ledger (:func:`_close_sums`); the last block of
             the launch advances ``step_count`` by ``n_sub``. With ``sample_row`` >= 0 the launch first takes a
             recorder sample of the state it starts from (grid as for ``close``; with ``eval_only`` the sample alone):
             the evaluation of that state, whose loads and particle energies each cell block writes into
@@ -1112,6 +1142,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             t_entry = wp.int64(0)
             g_entry = wp.int64(0)
             g_done = wp.int64(0)
+            g_passed = wp.int64(0)
+            g_sums = wp.int64(0)
+            g_modes = wp.int64(0)
             if wp.static(clocks):
                 t_entry = _clock()
                 g_entry = _globaltimer()
@@ -1618,6 +1651,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _shared_i32(0, closer, 1)
                 block_sync()
                 if wp.static(clocks):
+                    g_passed = _globaltimer()
                     t_now = _clock()
                     ck4 = ck4 + (t_now - t_last)
                     t_last = t_now
@@ -1628,10 +1662,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                                      modal_q, modal_qd, energy, rec_q, rec_qd, rec_case)
                         block_sync()
                     if close != 0:
-                        _close_case(case, local, n_sub, dt, case_cell_start, case_cell_count, cell_psi, cell_dpsi,
-                                    modal_omega, modal_zeta, modal_mass, drive_psi, drive_samples, drive_rate,
-                                    moment_feedback, propagator, quadrature, step_count, cell_int_out, modal_q,
-                                    modal_qd, modal_qdd, energy)
+                        f0, f1 = _close_sums(case, local, n_sub, dt, modal_q.shape[1], case_cell_start,
+                                             case_cell_count, cell_psi, cell_dpsi, drive_samples, drive_rate,
+                                             moment_feedback, step_count, cell_int_out)
+                        if wp.static(clocks):
+                            g_sums = _globaltimer()
+                        _close_modes(case, local, n_sub, dt, f0, f1, modal_omega, modal_zeta, modal_mass, drive_psi,
+                                     propagator, quadrature, modal_q, modal_qd, modal_qdd)
+                        if wp.static(clocks):
+                            g_modes = _globaltimer()
+                        _close_ledger(case, local, n_sub, dt, f0, f1, modal_q.shape[1], energy)
                 if local == 0 and close != 0:
                     _fence()
                     n_cases = close_count.shape[0] - 1
@@ -1668,6 +1708,9 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     clock_out[c, slot] = g_entry
                     clock_out[c, slot + 1] = g_exit
                     clock_out[c, slot + 2] = g_done
+                    clock_out[c, slot + 3] = g_passed
+                    clock_out[c, slot + 4] = g_sums
+                    clock_out[c, slot + 5] = g_modes
                     clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)] = n_launch + wp.int64(1)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",

@@ -644,9 +644,17 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         # its counter between its entry and its exit, and its exit before its next entry
         assert 41 < TIMELINE_LAUNCHES
         ring = ck[:, TIMELINE_COLUMN:].reshape(model.n_cells, TIMELINE_LAUNCHES, TIMELINE_STRIDE)
-        entry, exit_, done = ring[..., 0], ring[..., 1], ring[..., 2]
+        entry, exit_, done, passed, sums, modes = (ring[..., j] for j in range(6))
         assert np.all(entry[:, :41] > 0) and np.all(exit_[:, :41] >= done[:, :41])
         assert np.all(done[:, :41] >= entry[:, :41])
+        # every interval's launch passes its counter (the initialization's evaluation has none)
+        assert np.all(passed[:, 1:41] >= done[:, 1:41]) and np.all(exit_[:, 1:41] >= passed[:, 1:41])
+        # at most one cell a launch closed its case (the case's block may have), its close's parts in order; the
+        # initialization's launch closes nothing
+        closer = sums[:, :41] > 0
+        assert closer.sum(axis=0).max() <= 1 and closer.sum() >= 30 and not closer[:, 0].any()
+        assert np.all(sums[closer] >= passed[:, :41][closer]) and np.all(modes[closer] >= sums[closer])
+        assert np.all(exit_[:, :41][closer] >= modes[closer]) and not modes[:, :41][~closer].any()
         assert np.all(entry[:, 1:41] > exit_[:, :40]) and not entry[:, 41:].any()
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
