@@ -777,6 +777,25 @@ def _mode_load(c: wp.int32, m: wp.int32, cell_psi: wp.array2d[wp.float64], cell_
 
 
 @wp.func
+def _cell_mode(cell_int: wp.array2d[wp.float64], c: wp.int32, m: wp.int32, n_modes: wp.int32):
+    """Cell ``c``'s interval impulse on mode ``m`` [N s] as its block wrote it (:func:`_mode_load`, beside its
+    integrals), read by an atomic (zero past the last mode)."""
+    if m >= n_modes:
+        return wp.float64(0.0)
+    return wp.atomic_add(cell_int, c, INTERVAL_COLUMNS + m, wp.float64(0.0))
+
+
+@wp.func
+def _cell_modes(cell_int: wp.array2d[wp.float64], c: wp.int32, m0: wp.int32, n_modes: wp.int32):
+    """Cell ``c``'s interval impulses on modes ``m0 .. m0 + 6`` (:func:`_cell_mode`), as the close's reduction
+    vector."""
+    return _interval_vec(_cell_mode(cell_int, c, m0, n_modes), _cell_mode(cell_int, c, m0 + 1, n_modes),
+                         _cell_mode(cell_int, c, m0 + 2, n_modes), _cell_mode(cell_int, c, m0 + 3, n_modes),
+                         _cell_mode(cell_int, c, m0 + 4, n_modes), _cell_mode(cell_int, c, m0 + 5, n_modes),
+                         _cell_mode(cell_int, c, m0 + 6, n_modes))
+
+
+@wp.func
 def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
     """The first ``n`` components of ``r`` into the shared particle buffer from ``base`` (each component by name:
     an indexed vector would live on the stack)."""
@@ -805,11 +824,8 @@ def _close_sums(
     n_modes: wp.int32,
     case_cell_start: wp.array[wp.int32],
     case_cell_count: wp.array[wp.int32],
-    cell_psi: wp.array2d[wp.float64],
-    cell_dpsi: wp.array2d[wp.float64],
     drive_samples: wp.array2d[wp.float64],
     drive_rate: wp.float64,
-    moment_feedback: wp.float64,
     step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
 ):
@@ -818,10 +834,10 @@ def _close_sums(
     (first-order-hold) update of every mode over the interval under the drive, linear between the interval ends,
     plus the interval-mean cell loads (``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2), Gamma_1 (2))`` of
     ``x = (q, q_d)``), the modal accelerations at the interval end (the next predictor's), and the interval's ledger
-    terms added to ``energy[case]``. This part sums the cells' integrals, written by other blocks of the launch and
-    read by atomics (at the device's coherence point): the modal impulses of the ``n_modes`` modes and the ledger's
-    cell terms into the block's shared particle buffer, ending at a block barrier; it returns the drive [N] at the
-    interval's ends."""
+    terms added to ``energy[case]``. This part sums the cells' integrals and modal impulses (``cell_int``: the
+    ``INTERVAL_COLUMNS``, then one column per mode), written by the launch's cell blocks and read by atomics (at the
+    device's coherence point), into the block's shared particle buffer: the impulses on the ``n_modes`` modes and
+    the ledger's cell terms, ending at a block barrier; it returns the drive [N] at the interval's ends."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     c0 = case_cell_start[case]
@@ -831,31 +847,33 @@ def _close_sums(
     t0 = wp.float64(step_count[0]) * dt
     f0 = catmull_rom(drive_samples, case, t0, drive_rate)
     f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
-    # the ledger's cell terms
+    # the ledger's cell terms and the cells' impulses on the first 14 modes (each cell's, written by its block
+    # beside its integrals) in one wave of reads, then a block reduction of 7 values each
     part = _interval_vec()
+    part_a = _interval_vec()
+    part_b = _interval_vec()
     for k in range(local, n_c, nb):
         c = c0 + k
         part = part + _interval_vec(wp.atomic_add(cell_int, c, 2, zero), wp.atomic_add(cell_int, c, 3, zero),
                                     wp.atomic_add(cell_int, c, 5, zero), wp.atomic_add(cell_int, c, 6, zero),
                                     wp.atomic_add(cell_int, c, 0, zero), zero, zero)
+        part_a = part_a + _cell_modes(cell_int, c, 0, n_modes)
+        part_b = part_b + _cell_modes(cell_int, c, _CLOSE_MODES, n_modes)
     tot = wp.tile_sum(wp.tile(part, preserve_type=True))
     if local == 0:
         _store_sums(n_modes, tot[0], 5)
-    # the cells' impulses on the modes, 7 modes a block reduction
-    for ch in range(0, n_modes, _CLOSE_MODES):
+    tot_a = wp.tile_sum(wp.tile(part_a, preserve_type=True))
+    if local == 0:
+        _store_sums(0, tot_a[0], n_modes)
+    if n_modes > _CLOSE_MODES:
+        tot_b = wp.tile_sum(wp.tile(part_b, preserve_type=True))
+        if local == 0:
+            _store_sums(_CLOSE_MODES, tot_b[0], n_modes - _CLOSE_MODES)
+    # the modes past the first 14, 7 a block reduction
+    for ch in range(2 * _CLOSE_MODES, n_modes, _CLOSE_MODES):
         part_m = _interval_vec()
         for k in range(local, n_c, nb):
-            c = c0 + k
-            i0 = wp.atomic_add(cell_int, c, 0, zero)
-            i1 = wp.atomic_add(cell_int, c, 1, zero)
-            part_m = part_m + _interval_vec(
-                _mode_load(c, ch, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 1, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 2, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 3, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 4, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 5, cell_psi, cell_dpsi, moment_feedback, i0, i1),
-                _mode_load(c, ch + 6, cell_psi, cell_dpsi, moment_feedback, i0, i1))
+            part_m = part_m + _cell_modes(cell_int, c0 + k, ch, n_modes)
         tot_m = wp.tile_sum(wp.tile(part_m, preserve_type=True))
         if local == 0:
             _store_sums(ch, tot_m[0], n_modes - ch)
@@ -1116,7 +1134,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
 
             The cell moves by the Taylor polynomial of its heave and tilt from the modal state at the interval start
             (:func:`_cell_predictor`; held at rest with ``at_rest``). Writes ``cell_int_out[c]`` (see
-            ``INTERVAL_COLUMNS``), adds 1 to
+            ``INTERVAL_COLUMNS``; then, where the array has the columns, the cell's impulse on each mode [N s]),
+            adds 1 to
             ``flag_out[0]`` for every particle stage faster than ``skin / (4 list_steps dt)`` (the contact
             lists, rebuilt every ``list_steps`` steps, may then have missed a contact) and to ``flag_out[1]``
             for every rebuild with more than ``ITEM_CAPACITY`` items (item layout) or for every particle with more
@@ -1637,6 +1656,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
+                    # and its impulses on the modes, for the close (which then reads every cell's in one wave)
+                    for m in range(wp.min(modal_q.shape[1], cell_int_out.shape[1] - INTERVAL_COLUMNS)):
+                        cell_int_out[c, INTERVAL_COLUMNS + m] = _mode_load(c, m, cell_psi, cell_dpsi, moment_feedback,
+                                                                           r[0], r[1])
             if wp.static(clocks):
                 g_done = _globaltimer()
             if close != 0 or sampling:
@@ -1663,8 +1686,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         block_sync()
                     if close != 0:
                         f0, f1 = _close_sums(case, local, n_sub, dt, modal_q.shape[1], case_cell_start,
-                                             case_cell_count, cell_psi, cell_dpsi, drive_samples, drive_rate,
-                                             moment_feedback, step_count, cell_int_out)
+                                             case_cell_count, drive_samples, drive_rate, step_count, cell_int_out)
                         if wp.static(clocks):
                             g_sums = _globaltimer()
                         _close_modes(case, local, n_sub, dt, f0, f1, modal_omega, modal_zeta, modal_mass, drive_psi,

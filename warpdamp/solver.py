@@ -418,7 +418,9 @@ class SolverSubcycle:
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
-        self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS), dtype=wp.float64, device=d)
+        # each cell's interval integrals, then its impulse on every mode (the close reads them in one wave)
+        self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS + model.n_modes), dtype=wp.float64,
+                                 device=d)
         # the interval's close: blocks done per case, then blocks done in the launch (each reset by its last)
         self.close_count = wp.zeros(model.n_cases + 1, dtype=wp.int32, device=d)
         # a recorder sample's cell terms (F_z, M_x, kinetic, potential, elastic), and the record arrays of a
