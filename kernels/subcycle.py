@@ -376,7 +376,8 @@ TIMELINE_STRIDE = 6
 #: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
 #: gap's bookkeeping), the block's launch count, and the timeline: the global timer values of ``TIMELINE_STRIDE`` of
 #: its launch ``n`` [ns] from column ``TIMELINE_COLUMN + TIMELINE_STRIDE * (n % TIMELINE_LAUNCHES)`` (each launch's
-#: spread over its blocks, its boundary to the next, its close: ``bench_paper.py --phase-clocks``). On the CPU the launch count counts, every other column stays 0.
+#: spread over its blocks, its boundary to the next, its close: ``bench_paper.py --phase-clocks``). On the CPU the
+#: launch count counts, every other column stays 0.
 LAUNCH_COUNT_COLUMN = len(CLOCK_PHASES) + 1
 TIMELINE_COLUMN = LAUNCH_COUNT_COLUMN + 1
 CLOCK_COLUMNS = TIMELINE_COLUMN + TIMELINE_STRIDE * TIMELINE_LAUNCHES
@@ -899,14 +900,13 @@ def _close_modes(
     modal_qd: wp.array2d[wp.float64],
     modal_qdd: wp.array2d[wp.float64],
 ):
-    """The second part of the close (:func:`_close_sums`): every mode's update over the interval from the sums of the first part
-    (in the shared particle buffer) and the drive ``f0``, ``f1`` [N] at the interval's ends, its drive work and modal
-    damping into the shared buffer; ends at a block barrier."""
+    """The second part of the close (:func:`_close_sums`): every mode's update over the interval from the first
+    part's sums (in the shared particle buffer) and the drive ``f0``, ``f1`` [N] at the interval's ends, its drive
+    work and modal damping into the shared buffer; ends at a block barrier."""
     nb = wp.block_dim()
     n_modes = modal_q.shape[1]
     zero = wp.float64(0.0)
     interval = wp.float64(n_sub) * dt
-    hh = wp.float64(0.5) * interval
     for m in range(local, n_modes, nb):
         load = _shared_f64(m, zero, 0) / interval  # interval-mean modal load of the cells [N]
         mass = modal_mass[case, m]
@@ -946,7 +946,8 @@ def _close_modes(
 @wp.func
 def _close_ledger(case: wp.int32, local: wp.int32, n_sub: wp.int32, dt: wp.float64, f0: wp.float64, f1: wp.float64,
                   n_modes: wp.int32, energy: wp.array2d[wp.float64]):
-    """The third part of the close (:func:`_close_sums`): the interval's ledger terms added to ``energy[case]`` (thread 0)."""
+    """The third part of the close (:func:`_close_sums`): the interval's ledger terms added to ``energy[case]``
+    (thread 0)."""
     zero = wp.float64(0.0)
     interval = wp.float64(n_sub) * dt
     hh = wp.float64(0.5) * interval
