@@ -159,17 +159,21 @@ def launch_timeline(clock: np.ndarray) -> dict:
     whose last block closed its case, the close's parts: the counter (fence, count, barrier), the sums, the modes'
     update, the ledger with the launch's count. Also how many distinct
     cells finished a launch last, the most frequent one and its share."""
-    from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES, TIMELINE_STRIDE
+    from warpdamp.kernels import subcycle
+    from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
+
+    # a baseline package (gpu_run.sh ab) may keep entry and exit alone
+    stride = getattr(subcycle, "TIMELINE_STRIDE", 2)
 
     counts = clock[:, LAUNCH_COUNT_COLUMN]
     n = int(counts.min())
     if n < 3 or not np.all(counts == n):
         return {}
     k = np.arange(max(0, n - TIMELINE_LAUNCHES), n)
-    cols = TIMELINE_COLUMN + TIMELINE_STRIDE * (k % TIMELINE_LAUNCHES)
+    cols = TIMELINE_COLUMN + stride * (k % TIMELINE_LAUNCHES)
     entry, exit_ = clock[:, cols].astype(np.float64), clock[:, cols + 1].astype(np.float64)
-    done = clock[:, cols + 2].astype(np.float64)
-    passed, sums, modes = (clock[:, cols + j].astype(np.float64) for j in (3, 4, 5))
+    done, passed, sums, modes = ((clock[:, cols + j].astype(np.float64) if j < stride else np.zeros_like(entry))
+                                 for j in (2, 3, 4, 5))
     if not exit_.any():  # the CPU's (no global timer)
         return {}
     span = exit_ - entry
