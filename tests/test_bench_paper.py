@@ -138,3 +138,23 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     ck[0, LAUNCH_COUNT_COLUMN] = n
     ck[:, TIMELINE_COLUMN:] = 0
     assert _bench_module().launch_timeline(ck) == {}
+
+
+def test_the_launch_timeline_reads_a_baseline_packages_two_stamp_ring(monkeypatch):
+    """A baseline package (``gpu_run.sh ab``) whose ring keeps each block's entry and exit alone (no
+    ``TIMELINE_STRIDE``): the period and spans read as before, and no close parts are made up."""
+    from warpdamp.kernels import subcycle
+
+    monkeypatch.delattr(subcycle, "TIMELINE_STRIDE")
+    n = 10
+    ck = np.zeros((2, subcycle.TIMELINE_COLUMN + 2 * subcycle.TIMELINE_LAUNCHES), dtype=np.int64)
+    ck[:, subcycle.LAUNCH_COUNT_COLUMN] = n
+    for k in range(n):
+        col = subcycle.TIMELINE_COLUMN + 2 * k
+        for c, span in enumerate((300, 400)):
+            ck[c, col] = 10_000 + 1000 * k
+            ck[c, col + 1] = 10_000 + 1000 * k + span
+    t = _bench_module().launch_timeline(ck)
+    assert t["timeline_ns"]["period"] == 1000 and t["timeline_ns"]["longest span"] == 400
+    assert not any("close" in key or "arrival" in key for key in t["timeline_ns"])
+    assert t["timeline_last_cell"] == 1
