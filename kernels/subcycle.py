@@ -97,6 +97,31 @@ WP_TILE_SYNC();
 """
 
 
+_SYNC_OR = """
+#if defined(__CUDA_ARCH__)
+return __syncthreads_or(pred);
+#elif WP_TILE_BLOCK_DIM > 1
+static int xch[WP_TILE_BLOCK_DIM];
+int t = wp_cpu_get_thread_idx();
+xch[t] = pred;
+WP_TILE_SYNC();
+int r = 0;
+for (int k = 0; k < WP_TILE_BLOCK_DIM; ++k) r |= xch[k];
+WP_TILE_SYNC();
+return r != 0 ? 1 : 0;
+#else
+return pred != 0 ? 1 : 0;
+#endif
+"""
+
+
+@wp.func_native(_SYNC_OR)
+def _block_sync_or(pred: wp.int32) -> wp.int32:
+    """A block barrier (:func:`block_sync`) that returns 1 in every thread where any thread of the block passed a
+    nonzero ``pred``, else 0 (CUDA ``__syncthreads_or``); every thread of the block must take part."""
+    ...
+
+
 @wp.func_native(_SYNC)
 def block_sync():
     """Barrier of the thread block (CUDA, or CPU blocks of cooperative fibers with
@@ -1226,10 +1251,13 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ck3 = wp.int64(0)
             ck4 = wp.int64(0)
             ck5 = wp.int64(0)
-            # load the cell into shared memory
+            # load the cell into shared memory, each particle's radius and mass checked against the first's
+            odd = wp.int32(0)
             for p in range(g, count, groups):
                 if sub == 0:
                     i = start + p
+                    if particle_radius[i] != particle_radius[start] or particle_mass[i] != particle_mass[start]:
+                        odd = wp.int32(1)
                     bp = p * _STRIDE
                     _sh_set_vec(bp, particle_q[i])
                     _sh_set_vec(bp + 3, particle_qd[i])
@@ -1250,15 +1278,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             # the cell's motion at the stages of the first step
             for s_row in range(local, 4, wp.block_dim()):
                 _put_cell_motion(0, s_row, dt, cw, cwd, cwdd, cth, cthd, cthdd, cth_c, cth_s)
-            block_sync()
             # a cell of particles of one radius and mass (bitwise) takes its contact laws' constants from here: the
-            # values each contact's own radii and masses give
+            # values each contact's own radii and masses give (the barrier after the load tells every thread)
+            uniform = 1 - _block_sync_or(odd)
             r0 = _sh(36)
             m0 = _sh(37)
-            uniform = wp.int32(1)
-            for j in range(1, count):
-                if _sh(j * _STRIDE + 36) != r0 or _sh(j * _STRIDE + 37) != m0:
-                    uniform = wp.int32(0)
             if count == 0:
                 uniform = wp.int32(0)
                 r0 = wp.float64(1.0)
