@@ -803,6 +803,40 @@ def _mode_load(c: wp.int32, m: wp.int32, cell_psi: wp.array2d[wp.float64], cell_
 
 
 @wp.func
+def _mode_loads(c: wp.int32, m0: wp.int32, cell_psi: wp.array2d[wp.float64], cell_dpsi: wp.array2d[wp.float64],
+                moment_feedback: wp.float64, i0: wp.float64, i1: wp.float64):
+    """Cell ``c``'s interval impulses on modes ``m0 .. m0 + 6`` (:func:`_mode_load`) as the close's reduction vector,
+    without a loop, so that their loads go out together."""
+    return _interval_vec(_mode_load(c, m0, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 1, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 2, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 3, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 4, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 5, cell_psi, cell_dpsi, moment_feedback, i0, i1),
+                         _mode_load(c, m0 + 6, cell_psi, cell_dpsi, moment_feedback, i0, i1))
+
+
+@wp.func
+def _store_row(a: wp.array2d[wp.float64], row: wp.int32, col: wp.int32, r: _interval_vec, n: wp.int32):
+    """The first ``n`` components of ``r`` into ``a[row, col ...]`` (each component by name, as
+    :func:`_store_sums`)."""
+    if n > 0:
+        a[row, col] = r[0]
+    if n > 1:
+        a[row, col + 1] = r[1]
+    if n > 2:
+        a[row, col + 2] = r[2]
+    if n > 3:
+        a[row, col + 3] = r[3]
+    if n > 4:
+        a[row, col + 4] = r[4]
+    if n > 5:
+        a[row, col + 5] = r[5]
+    if n > 6:
+        a[row, col + 6] = r[6]
+
+
+@wp.func
 def _cell_mode(cell_int: wp.array2d[wp.float64], c: wp.int32, m: wp.int32, n_modes: wp.int32):
     """Cell ``c``'s interval impulse on mode ``m`` [N s] as its block wrote it (:func:`_mode_load`, beside its
     integrals), read by an atomic (zero past the last mode)."""
@@ -1681,10 +1715,12 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 else:
                     for j in range(INTERVAL_COLUMNS):
                         cell_int_out[c, j] = r[j]
-                    # and its impulses on the modes, for the close (which then reads every cell's in one wave)
-                    for m in range(wp.min(modal_q.shape[1], cell_int_out.shape[1] - INTERVAL_COLUMNS)):
-                        cell_int_out[c, INTERVAL_COLUMNS + m] = _mode_load(c, m, cell_psi, cell_dpsi, moment_feedback,
-                                                                           r[0], r[1])
+                    # and its impulses on the modes, for the close (which then reads every cell's in one wave), 7
+                    # modes a round of loads
+                    n_cm = wp.min(modal_q.shape[1], cell_int_out.shape[1] - INTERVAL_COLUMNS)
+                    for ch in range(0, n_cm, _CLOSE_MODES):
+                        _store_row(cell_int_out, c, INTERVAL_COLUMNS + ch,
+                                   _mode_loads(c, ch, cell_psi, cell_dpsi, moment_feedback, r[0], r[1]), n_cm - ch)
             if wp.static(clocks):
                 g_done = _globaltimer()
             if close != 0 or sampling:
