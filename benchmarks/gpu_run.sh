@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -151,6 +151,17 @@ for what in "${@:-all}"; do
       T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
         --drive-rms $rms --variants 8:float64:1:owner
     done ;;
+  esac
+  case $what in
+  nextlease)
+    # the lease after 2026-12-24 evening, in one call (~5 min): the close's parts on the launch timeline (its
+    # one-wave reads, the load's barrier check), this commit against the baselines of .device/base (e9a1d08: the
+    # close in three waves), one case, alternating, then the CUDA tests of the close, the phase clocks' ring and the
+    # mixed cells
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
+      --variants 8:float64:1:owner
+    alternate 120 0.05
+    cudaclose 240 " or phase_clocks or mixed_particles or fibers" ;;
   esac
   case $what in
   batch1)
