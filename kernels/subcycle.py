@@ -888,6 +888,7 @@ def _close_sums(
     drive_rate: wp.float64,
     step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
+    energy: wp.array2d[wp.float64],
 ):
     """The first part of the close of case ``case``'s interval, by the block (all its threads) that finished the
     case's interval last; the three parts (this one, :func:`_close_modes`, :func:`_close_ledger`) make the exact
@@ -919,6 +920,13 @@ def _close_sums(
                                     wp.atomic_add(cell_int, c, 0, zero), zero, zero)
         part_a = part_a + _cell_modes(cell_int, c, 0, n_modes)
         part_b = part_b + _cell_modes(cell_int, c, _CLOSE_MODES, n_modes)
+    if local == 0:
+        # the case's ledger as it stands, read with the cells' terms and before the modes' update stores anything
+        # (a load after a store waits for the store's round trip: see _close_modes), into the shared buffer after
+        # the sums for _close_ledger
+        _store_sums(3 * n_modes + 5, _interval_vec(energy[case, 0], energy[case, 1], energy[case, 2], energy[case, 3],
+                                                   energy[case, 4], energy[case, 5], energy[case, 6]), 7)
+        _shared_f64(3 * n_modes + 12, energy[case, 7], 1)
     tot = wp.tile_sum(wp.tile(part, preserve_type=True))
     if local == 0:
         _store_sums(n_modes, tot[0], 5)
@@ -1011,15 +1019,15 @@ def _close_ledger(case: wp.int32, local: wp.int32, n_sub: wp.int32, dt: wp.float
     interval = wp.float64(n_sub) * dt
     hh = wp.float64(0.5) * interval
     if local == 0:
-        # the ledger's 8 terms all read before any is written (one round trip, not one per term: see above)
-        e0 = energy[case, 0]
-        e1 = energy[case, 1]
-        e2 = energy[case, 2]
-        e3 = energy[case, 3]
-        e4 = energy[case, 4]
-        e5 = energy[case, 5]
-        e6 = energy[case, 6]
-        e7 = energy[case, 7]
+        # the ledger's 8 terms as _close_sums read them
+        e0 = _shared_f64(3 * n_modes + 5, zero, 0)
+        e1 = _shared_f64(3 * n_modes + 6, zero, 0)
+        e2 = _shared_f64(3 * n_modes + 7, zero, 0)
+        e3 = _shared_f64(3 * n_modes + 8, zero, 0)
+        e4 = _shared_f64(3 * n_modes + 9, zero, 0)
+        e5 = _shared_f64(3 * n_modes + 10, zero, 0)
+        e6 = _shared_f64(3 * n_modes + 11, zero, 0)
+        e7 = _shared_f64(3 * n_modes + 12, zero, 0)
         dw = zero
         dm = zero
         for m in range(n_modes):
@@ -1079,8 +1087,9 @@ def _sample_case(
         rec_case[row, case, 12] = r[4]
 
 
-#: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode and 5 more)
-MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 5) // 3
+#: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode, 5 sums and the 8
+#: ledger terms)
+MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 13) // 3
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
@@ -1747,7 +1756,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         block_sync()
                     if close != 0:
                         f0, f1 = _close_sums(case, local, n_sub, dt, modal_q.shape[1], case_cell_start,
-                                             case_cell_count, drive_samples, drive_rate, step_count, cell_int_out)
+                                             case_cell_count, drive_samples, drive_rate, step_count, cell_int_out,
+                                             energy)
                         if wp.static(clocks):
                             g_sums = _globaltimer()
                         _close_modes(case, local, n_sub, dt, f0, f1, modal_omega, modal_zeta, modal_mass, drive_psi,
