@@ -1217,8 +1217,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             With ``close`` the launch also closes the interval: its grid is the ``n_cells`` cell blocks and one
             block per case after them (which moves no particle, so that a case without cells closes too), and
             the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
-            updates the case's modes, modal accelerations and ledger (:func:`_close_sums`); the last block of
-            the launch advances ``step_count`` by ``n_sub``. With ``sample_row`` >= 0 the launch first takes a
+            updates the case's modes, modal accelerations and ledger (:func:`_close_sums`); with one case that
+            block, with several the last block of the launch, advances ``step_count`` by ``n_sub``. With ``sample_row`` >= 0 the launch first takes a
             recorder sample of the state it starts from (grid as for ``close``; with ``eval_only`` the sample alone):
             the evaluation of that state, whose loads and particle energies each cell block writes into
             ``cell_sample_out[c] = (F_z [N], M_x [N m], kinetic [J], gravitational potential [J], contact elastic
@@ -1765,9 +1765,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         if wp.static(clocks):
                             g_modes = _globaltimer()
                         _close_ledger(case, local, n_sub, dt, f0, f1, modal_q.shape[1], energy)
-                if local == 0 and close != 0:
+                        if local == 0 and close_count.shape[0] == 2:
+                            # the one case's close read the step counter (all its threads, before the barrier that
+                            # ended its modes' update) and no other block reads it: advanced here, without the
+                            # launch's count of finished blocks (a fence and an atomic on the close's path)
+                            step_count[0] = step_count[0] + wp.int64(n_sub)
+                n_cases = close_count.shape[0] - 1
+                if local == 0 and close != 0 and n_cases > 1:
+                    # several cases: the launch's last block advances the step counter, after every case's close
+                    # read it
                     _fence()
-                    n_cases = close_count.shape[0] - 1
                     if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:
                         step_count[0] = step_count[0] + wp.int64(n_sub)
                         close_count[n_cases] = 0
