@@ -1063,13 +1063,17 @@ def _sample_case(
     (read by atomics, as :func:`_close_sums` reads the integrals), in the columns of ``record_sample``."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
-    for m in range(local, modal_q.shape[1], nb):
-        q = modal_q[case, m]  # both read before either is written (one round trip)
-        qd = modal_qd[case, m]
-        rec_q[row, case, m] = q
-        rec_qd[row, case, m] = qd
-    for k in range(local, 8, nb):
-        rec_case[row, case, k] = energy[case, k]
+    n_modes = modal_q.shape[1]
+    # every read before any write (a load after a store waits for the store's round trip, see _close_modes): a
+    # thread's first mode and ledger term, the cells' sample terms, then the record's writes
+    q = zero
+    qd = zero
+    if local < n_modes:
+        q = modal_q[case, local]
+        qd = modal_qd[case, local]
+    e = zero
+    if local < 8:
+        e = energy[case, local]
     c0 = case_cell_start[case]
     part = _interval_vec()
     for k in range(local, case_cell_count[case], nb):
@@ -1077,6 +1081,19 @@ def _sample_case(
         part = part + _interval_vec(wp.atomic_add(cell_sample, c, 2, zero), wp.atomic_add(cell_sample, c, 3, zero),
                                     wp.atomic_add(cell_sample, c, 4, zero), wp.atomic_add(cell_sample, c, 0, zero),
                                     wp.atomic_add(cell_sample, c, 1, zero), zero, zero)
+    if local < n_modes:
+        rec_q[row, case, local] = q
+        rec_qd[row, case, local] = qd
+    if local < 8:
+        rec_case[row, case, local] = e
+    # the modes and ledger terms past the block's threads (a small block: the CPU's one thread)
+    for m in range(local + nb, n_modes, nb):
+        q_m = modal_q[case, m]  # both read before either is written (one round trip)
+        qd_m = modal_qd[case, m]
+        rec_q[row, case, m] = q_m
+        rec_qd[row, case, m] = qd_m
+    for k in range(local + nb, 8, nb):
+        rec_case[row, case, k] = energy[case, k]
     tot = wp.tile_sum(wp.tile(part, preserve_type=True))
     if local == 0:
         r = tot[0]
