@@ -161,7 +161,7 @@ for what in "${@:-all}"; do
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1:owner
     alternate 120 0.05
-    cudaclose 240 " or phase_clocks or mixed_particles or fibers" ;;
+    cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder" ;;
   esac
   case $what in
   batch1)
