@@ -245,6 +245,44 @@ def test_cuda_block_algorithm_on_cpu_fibers(lanes, layout):
     assert np.array_equal(a.step.numpy(), b.step.numpy())
 
 
+def test_the_close_sums_every_cells_modal_impulse_into_the_exact_modal_update(device):
+    """One interval's close against NumPy, on a driven two-cell bed under a beam of 27 modes (the close's two
+    reductions of 7 modes, then its loop over the rest) with the cell moments fed back: each cell's impulse on each
+    mode, written beside its integrals, is ``psi i_Fz + psi' i_Mx``, and each mode's new state is the first-order
+    hold's ``Phi x + Gamma_0 u_0 + Gamma_1 u_1`` of the drive at the interval's ends (Catmull-Rom) plus the cells'
+    interval-mean load over the modal mass, to round-off."""
+    from warpdamp.drive import interpolate_catmull_rom
+    from warpdamp.kernels.subcycle import INTERVAL_COLUMNS
+
+    model, st = settled_bed({"cells": {"layout": "list", "positions": [0.80, 0.84]}, "particles": {"per_cell": 18},
+                             "contact": {"moment_feedback": True}, "beam": {"max_frequency": 12000.0},
+                             "run": {"duration": 0.01, "settle_time": 0.002}}, device)
+    n = model.n_modes
+    assert n > 2 * 7 and model.moment_feedback
+    sub = SolverSubcycle(model, n_sub=5)
+    sub.step(st, 100)  # the bed under the drive
+    q0, qd0, k0 = st.modal_q.numpy()[0].copy(), st.modal_qd.numpy()[0].copy(), int(st.step.numpy()[0])
+    sub.step(st, 5)  # one interval: one launch and its close
+    ci = sub.cell_int.numpy()
+    psi, dpsi = model.cell_psi.numpy(), model.cell_dpsi.numpy()
+    assert np.all(np.abs(ci[:, 0]) > 0) and np.all(np.abs(ci[:, 1]) > 0)
+    impulse = psi * ci[:, :1] + dpsi * ci[:, 1:2]
+    np.testing.assert_allclose(ci[:, INTERVAL_COLUMNS:INTERVAL_COLUMNS + n], impulse, rtol=1e-12,
+                               atol=1e-14 * np.max(np.abs(impulse)))
+    h, dt, interval = model.host, model.dt, 5 * model.dt
+    f0, f1 = interpolate_catmull_rom(model.drive_samples.numpy()[0], model.drive_rate,
+                                     np.array([k0 * dt, k0 * dt + interval]))
+    load = impulse.sum(axis=0) / interval
+    u0 = (h["drive_psi"][0] * f0 + load) / h["modal_mass"][0]
+    u1 = (h["drive_psi"][0] * f1 + load) / h["modal_mass"][0]
+    p = sub.propagator.numpy()[0]
+    q1 = p[:, 0] * q0 + p[:, 1] * qd0 + p[:, 4] * u0 + p[:, 6] * u1
+    qd1 = p[:, 2] * q0 + p[:, 3] * qd0 + p[:, 5] * u0 + p[:, 7] * u1
+    assert int(st.step.numpy()[0]) == k0 + 5
+    np.testing.assert_allclose(st.modal_q.numpy()[0], q1, rtol=1e-11, atol=1e-11 * np.max(np.abs(q1)))
+    np.testing.assert_allclose(st.modal_qd.numpy()[0], qd1, rtol=1e-11, atol=1e-11 * np.max(np.abs(qd1)))
+
+
 def test_settle_with_the_particle_kernel_equals_the_per_stage_settle(device):
     """Settling (cells at rest) runs the subcycled particle kernel alone; it must give the per-stage
     solver's settle: bitwise on the CPU (same RK4, same contacts in the same order), to round-off on CUDA."""
