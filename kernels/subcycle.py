@@ -1311,13 +1311,15 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             ck3 = wp.int64(0)
             ck4 = wp.int64(0)
             ck5 = wp.int64(0)
-            # load the cell into shared memory, each particle's radius and mass checked against the first's
+            # load the cell into shared memory, each particle's radius and mass checked against the first's (blocks
+            # of threads)
             odd = wp.int32(0)
             for p in range(g, count, groups):
                 if sub == 0:
                     i = start + p
-                    if particle_radius[i] != particle_radius[start] or particle_mass[i] != particle_mass[start]:
-                        odd = wp.int32(1)
+                    if wp.static(not serial):
+                        if particle_radius[i] != particle_radius[start] or particle_mass[i] != particle_mass[start]:
+                            odd = wp.int32(1)
                     bp = p * _STRIDE
                     _sh_set_vec(bp, particle_q[i])
                     _sh_set_vec(bp + 3, particle_qd[i])
@@ -1339,8 +1341,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             for s_row in range(local, 4, wp.block_dim()):
                 _put_cell_motion(0, s_row, dt, cw, cwd, cwdd, cth, cthd, cthdd, cth_c, cth_s)
             # a cell of particles of one radius and mass (bitwise) takes its contact laws' constants from here: the
-            # values each contact's own radii and masses give (the barrier after the load tells every thread)
-            uniform = 1 - _block_sync_or(odd)
+            # values each contact's own radii and masses give (in blocks of threads the barrier after the load
+            # tells every thread; the CPU's one-thread blocks read the shared state again, ~3 % faster there than the
+            # loaders' check, benchmarks/RESULTS.md)
+            uniform = wp.int32(1)
+            if wp.static(serial):
+                block_sync()
+                for j in range(1, count):
+                    if _sh(j * _STRIDE + 36) != _sh(36) or _sh(j * _STRIDE + 37) != _sh(37):
+                        uniform = wp.int32(0)
+            else:
+                uniform = 1 - _block_sync_or(odd)
             r0 = _sh(36)
             m0 = _sh(37)
             if count == 0:

@@ -431,16 +431,9 @@ def test_recorder_loads_from_the_particle_kernel_equal_the_per_stage_evaluation(
         np.testing.assert_allclose(case[r, :, 8:], case[0, :, 8:], rtol=1e-9, atol=0)
 
 
-@pytest.mark.parametrize("precision,rtol", [("float64", 1e-9), ("float32", 1e-5)])
-def test_cells_of_mixed_particles_take_each_contacts_own_law_constants(device, precision, rtol):
-    """A cell whose particles are all of one radius and mass takes its contact laws' stiffness and damping from
-    constants made once a launch; a cell of mixed particles takes each contact's own. Cell 0 here is mixed (three
-    balls 40 % heavier, three 3 % smaller, settled so), cell 1 stays uniform: the owner layout's evaluation with
-    thread blocks (on the CPU the CUDA block algorithm on fibers) of a driven state against the per-stage brute
-    force of the same state gives both cells' reaction force, moment and contact energy to round-off (float64) or
-    to the float32 law's rounding (cell 0's first ball's constants used for all its contacts: 0.6 % off)."""
-    import warp as wp
-
+def _mixed_bed(device):
+    """Two cells of 18 balls, cell 0 mixed (three balls 40 % heavier, three 3 % smaller), settled: the model, its
+    state and the per-stage solver."""
     cfg = warpdamp.load_config({"cells": {"layout": "list", "positions": [0.80, 0.84]},
                                 "particles": {"per_cell": 18},
                                 "run": {"duration": 0.01, "settle_time": 0.002}})
@@ -455,6 +448,43 @@ def test_cells_of_mixed_particles_take_each_contacts_own_law_constants(device, p
     ref = SolverRK4(model)
     settle(model, st, ref, 0.002)
     static_equilibrium(model, st, ref)
+    return model, st, ref
+
+
+def test_the_one_thread_kernel_takes_a_mixed_cells_own_law_constants_too():
+    """The CPU's one-thread blocks (each pair once) check a cell's radii and masses themselves: on the mixed bed of
+    the test below, 150 driven steps of them and of the CUDA block algorithm on fibers (checked there against the
+    per-stage brute force) agree to round-off in the particles' velocities (the first ball's constants for cell
+    0's contacts would part them by ~1e-3)."""
+    import warp as wp
+
+    model, st, _ = _mixed_bed("cpu")
+    a, b = model.copy_state(st), model.copy_state(st)
+    one = SolverSubcycle(model, n_sub=5)
+    assert one.serial
+    one.step(a, 150)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = True
+    try:
+        SolverSubcycle(model, n_sub=5, lanes=8, layout="owner").step(b, 150)
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    x, y = a.particle_qd.numpy(), b.particle_qd.numpy()
+    assert np.max(np.abs(x - st.particle_qd.numpy())) > 1e-4  # the beds moved
+    assert np.max(np.abs(x - y)) <= 1e-9 * np.max(np.abs(x))
+
+
+@pytest.mark.parametrize("precision,rtol", [("float64", 1e-9), ("float32", 1e-5)])
+def test_cells_of_mixed_particles_take_each_contacts_own_law_constants(device, precision, rtol):
+    """A cell whose particles are all of one radius and mass takes its contact laws' stiffness and damping from
+    constants made once a launch; a cell of mixed particles takes each contact's own. Cell 0 here is mixed (three
+    balls 40 % heavier, three 3 % smaller, settled so), cell 1 stays uniform: the owner layout's evaluation with
+    thread blocks (on the CPU the CUDA block algorithm on fibers) of a driven state against the per-stage brute
+    force of the same state gives both cells' reaction force, moment and contact energy to round-off (float64) or
+    to the float32 law's rounding (cell 0's first ball's constants used for all its contacts: 0.6 % off)."""
+    import warp as wp
+
+    model, st, ref = _mixed_bed(device)
     saved = wp.config.enable_cpu_blocks
     wp.config.enable_cpu_blocks = True
     try:
