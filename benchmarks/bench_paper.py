@@ -157,8 +157,8 @@ def launch_timeline(clock: np.ndarray) -> dict:
     the last arrival less the blocks' mean arrival (the slowest cell's lateness) and the last-exiting block's exit
     less its arrival (the close it ran, as the case's last block, and the launch's count), and, over the launches
     whose last block closed its case, the close's parts: the counter (fence, count, barrier), the sums, the modes'
-    update, the ledger with the launch's count. Also how many distinct
-    cells finished a launch last, the most frequent one and its share."""
+    update, the ledger with the launch's count. Also how many distinct cells finished a launch last, the most
+    frequent one and its share."""
     from warpdamp.kernels import subcycle
     from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
 

@@ -421,7 +421,8 @@ class SolverSubcycle:
         # each cell's interval integrals, then its impulse on every mode (the close reads them in one wave)
         self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS + model.n_modes), dtype=wp.float64,
                                  device=d)
-        # the interval's close: blocks done per case, then blocks done in the launch (each reset by its last)
+        # the interval's close: blocks done per case, then (batches of several cases) blocks done in the launch,
+        # each reset by its last
         self.close_count = wp.zeros(model.n_cases + 1, dtype=wp.int32, device=d)
         # a recorder sample's cell terms (F_z, M_x, kinetic, potential, elastic), and the record arrays of a
         # launch that samples nothing
