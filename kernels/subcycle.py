@@ -144,6 +144,25 @@ def _fence():
     ...
 
 
+_LOAD_L2 = """
+#if defined(__CUDA_ARCH__)
+return __ldcg(wp::address(a, i, j));
+#else
+return wp::index(a, i, j);
+#endif
+"""
+
+
+@wp.func_native(_LOAD_L2)
+def _load_l2(a: wp.array2d[wp.float64], i: wp.int32, j: wp.int32) -> wp.float64:
+    """``a[i, j]`` read at the device's coherence point (CUDA ``__ldcg``: from L2, past this SM's L1), for the values
+    other blocks of the launch wrote before their fence and count (the close's and the sample's reads, after the
+    closer's own fence). Independent loads, in flight together: the float64 ``atomic_add(a, i, j, 0)`` these reads
+    replace is a generic atomic whose shared-memory check branches on each result, so ptxas issued them one round
+    trip after another (19 in a 13-mode close; benchmarks/RESULTS.md, 2026-12-24 night)."""
+    ...
+
+
 def _shared_buffer(ctype: str, size: int) -> str:
     """Native body of an accessor of a block's static shared buffer of ``size`` elements of ``ctype`` (CUDA
     shared memory; a static buffer on the CPU, whose launches run one block at a time)."""
@@ -839,10 +858,10 @@ def _store_row(a: wp.array2d[wp.float64], row: wp.int32, col: wp.int32, r: _inte
 @wp.func
 def _cell_mode(cell_int: wp.array2d[wp.float64], c: wp.int32, m: wp.int32, n_modes: wp.int32):
     """Cell ``c``'s interval impulse on mode ``m`` [N s] as its block wrote it (:func:`_mode_load`, beside its
-    integrals), read by an atomic (zero past the last mode)."""
+    integrals), read from L2 (:func:`_load_l2`; zero past the last mode)."""
     if m >= n_modes:
         return wp.float64(0.0)
-    return wp.atomic_add(cell_int, c, INTERVAL_COLUMNS + m, wp.float64(0.0))
+    return _load_l2(cell_int, c, INTERVAL_COLUMNS + m)
 
 
 @wp.func
@@ -896,7 +915,7 @@ def _close_sums(
     plus the interval-mean cell loads (``propagator[case, m] = (Phi (2x2, row major), Gamma_0 (2), Gamma_1 (2))`` of
     ``x = (q, q_d)``), the modal accelerations at the interval end (the next predictor's), and the interval's ledger
     terms added to ``energy[case]``. This part sums the cells' integrals and modal impulses (``cell_int``: the
-    ``INTERVAL_COLUMNS``, then one column per mode), written by the launch's cell blocks and read by atomics (at the
+    ``INTERVAL_COLUMNS``, then one column per mode), written by the launch's cell blocks and read from L2 (at the
     device's coherence point), into the block's shared particle buffer: the impulses on the ``n_modes`` modes and
     the ledger's cell terms, ending at a block barrier; it returns the drive [N] at the interval's ends."""
     nb = wp.block_dim()
@@ -915,9 +934,8 @@ def _close_sums(
     part_b = _interval_vec()
     for k in range(local, n_c, nb):
         c = c0 + k
-        part = part + _interval_vec(wp.atomic_add(cell_int, c, 2, zero), wp.atomic_add(cell_int, c, 3, zero),
-                                    wp.atomic_add(cell_int, c, 5, zero), wp.atomic_add(cell_int, c, 6, zero),
-                                    wp.atomic_add(cell_int, c, 0, zero), zero, zero)
+        part = part + _interval_vec(_load_l2(cell_int, c, 2), _load_l2(cell_int, c, 3), _load_l2(cell_int, c, 5),
+                                    _load_l2(cell_int, c, 6), _load_l2(cell_int, c, 0), zero, zero)
         part_a = part_a + _cell_modes(cell_int, c, 0, n_modes)
         part_b = part_b + _cell_modes(cell_int, c, _CLOSE_MODES, n_modes)
     if local == 0:
@@ -1060,7 +1078,7 @@ def _sample_case(
 ):
     """Row ``row`` of case ``case``'s record, by the block that finished the case's sample launch last: its modal
     state and ledger, and the sums over its cells of ``cell_sample[c] = (F_z, M_x, kinetic, potential, elastic)``
-    (read by atomics, as :func:`_close_sums` reads the integrals), in the columns of ``record_sample``."""
+    (read from L2, as :func:`_close_sums` reads the integrals), in the columns of ``record_sample``."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     n_modes = modal_q.shape[1]
@@ -1078,9 +1096,9 @@ def _sample_case(
     part = _interval_vec()
     for k in range(local, case_cell_count[case], nb):
         c = c0 + k
-        part = part + _interval_vec(wp.atomic_add(cell_sample, c, 2, zero), wp.atomic_add(cell_sample, c, 3, zero),
-                                    wp.atomic_add(cell_sample, c, 4, zero), wp.atomic_add(cell_sample, c, 0, zero),
-                                    wp.atomic_add(cell_sample, c, 1, zero), zero, zero)
+        part = part + _interval_vec(_load_l2(cell_sample, c, 2), _load_l2(cell_sample, c, 3),
+                                    _load_l2(cell_sample, c, 4), _load_l2(cell_sample, c, 0),
+                                    _load_l2(cell_sample, c, 1), zero, zero)
     if local < n_modes:
         rec_q[row, case, local] = q
         rec_qd[row, case, local] = qd

@@ -721,8 +721,9 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         # initialization's launch closes nothing
         closer = sums[:, :41] > 0
         assert closer.sum(axis=0).max() <= 1 and closer.sum() >= 30 and not closer[:, 0].any()
+        sums, modes = sums[:, :41], modes[:, :41]
         assert np.all(sums[closer] >= passed[:, :41][closer]) and np.all(modes[closer] >= sums[closer])
-        assert np.all(exit_[:, :41][closer] >= modes[closer]) and not modes[:, :41][~closer].any()
+        assert np.all(exit_[:, :41][closer] >= modes[closer]) and not modes[~closer].any()
         assert np.all(entry[:, 1:41] > exit_[:, :40]) and not entry[:, 41:].any()
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
