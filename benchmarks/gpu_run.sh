@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -151,6 +151,24 @@ for what in "${@:-all}"; do
       T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
         --drive-rms $rms --variants 8:float64:1:owner
     done ;;
+  esac
+  case $what in
+  l2close)
+    # the close's and the sample's reads from L2 (f1d9466) against the generic float64 atomics of .device/base
+    # (8a1c6d6), ~6 min: the timeline with the close's parts, one case alternating, 16 cases at one lane (float64,
+    # float32 law) and the baselines' 16 cases, then the CUDA tests of the close, the ring and the mixed cells
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
+      --variants 8:float64:1:owner
+    alternate 120 0.05
+    T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
+      --variants 1:float64:16:owner:10,1:float32:16:owner:10
+    for tarball in "$repo"/.device/base/*.tar; do
+      name=$(basename "$tarball" .tar)
+      echo "baseline $name:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
+        --subcycle-steps 10 --variants 1:float64:16:owner:10
+    done
+    cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder" ;;
   esac
   case $what in
   nextlease)
