@@ -157,8 +157,10 @@ def launch_timeline(clock: np.ndarray) -> dict:
     the last arrival less the blocks' mean arrival (the slowest cell's lateness) and the last-exiting block's exit
     less its arrival (the close it ran, as the case's last block, and the launch's count), and, over the launches
     whose last block closed its case, the close's parts: the counter (fence, count, barrier), the sums, the modes'
-    update, the ledger with the launch's count. Also how many distinct cells finished a launch last, the most
-    frequent one and its share."""
+    update, the ledger with the launch's count; where the ring keeps them (``TIMELINE_STRIDE`` 10), the sums in parts:
+    the closer's fence (with a riding sample's row), the drive's reads, the wave of cell-row loads, the first block
+    reduction (the ledger's cell terms), and the rest of the sums (the modes' reductions and the barrier). Also how many distinct cells
+    finished a launch last, the most frequent one and its share."""
     from warpdamp.kernels import subcycle
     from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
 
@@ -172,8 +174,8 @@ def launch_timeline(clock: np.ndarray) -> dict:
     k = np.arange(max(0, n - TIMELINE_LAUNCHES), n)
     cols = TIMELINE_COLUMN + stride * (k % TIMELINE_LAUNCHES)
     entry, exit_ = clock[:, cols].astype(np.float64), clock[:, cols + 1].astype(np.float64)
-    done, passed, sums, modes = ((clock[:, cols + j].astype(np.float64) if j < stride else np.zeros_like(entry))
-                                 for j in (2, 3, 4, 5))
+    done, passed, sums, modes, fenced, drive, loaded, reduced = (
+        (clock[:, cols + j].astype(np.float64) if j < stride else np.zeros_like(entry)) for j in range(2, 10))
     if not exit_.any():  # the CPU's (no global timer)
         return {}
     span = exit_ - entry
@@ -202,6 +204,11 @@ def launch_timeline(clock: np.ndarray) -> dict:
             for key, a, b in (("close: counter", done, passed), ("close: sums", passed, sums),
                               ("close: modes", sums, modes), ("close: ledger and count", modes, exit_)):
                 rows[key] = (b[at] - a[at])[:-1][closed]
+            if stride >= 10:
+                for key, a, b in (("sums: fence", passed, fenced), ("sums: drive", fenced, drive),
+                                  ("sums: loads", drive, loaded), ("sums: reduction", loaded, reduced),
+                                  ("sums: rest", reduced, sums)):
+                    rows[key] = (b[at] - a[at])[:-1][closed]
     lastcell = last_block[:-1][keep]
     tally = np.bincount(lastcell)
     return {"timeline_launches": int(keep.sum()),

@@ -399,6 +399,26 @@ def _globaltimer() -> wp.int64:
     ...
 
 
+_GLOBALTIMER_AFTER = r"""
+#if defined(__CUDA_ARCH__)
+unsigned long long t;
+asm volatile("{\n .reg .pred p;\n setp.nan.f64 p, %1, %1;\n @p mov.u64 %0, 0;\n @!p mov.u64 %0, %%globaltimer;\n}"
+             : "=l"(t) : "d"(x));
+return (long long)t;
+#else
+return 0;
+#endif
+"""
+
+
+@wp.func_native(_GLOBALTIMER_AFTER)
+def _globaltimer_after(x: wp.float64) -> wp.int64:
+    """:func:`_globaltimer` once ``x`` is in this thread's registers (the timer's read is predicated on a test of
+    ``x``, so it waits for the loads and arithmetic that make ``x``; 0 where ``x`` is NaN): a phase-clocks stamp
+    that does not run ahead of the work it times."""
+    ...
+
+
 #: columns of the phase clocks (``phase_clocks`` builds), summed over a cell block's launches: cycles of thread 0 of
 #: the block from its entry to the interval's predictor done ("start": the cell's index, its case's constants, the
 #: predictor's loads and block reduction), to the loaded cell, in contact-list rebuilds, in the item evaluations of
@@ -415,8 +435,11 @@ TIMELINE_LAUNCHES = 64
 #: global-timer values a launch of the timeline keeps per block: its entry, its exit, its arrival at the case's
 #: counter (its particle work and integrals done), its passing of the counter (the fence, the count and the barrier
 #: after it), and, in the block that closes its case, the ends of the close's sums (:func:`_close_sums`) and of its
-#: modes' update (:func:`_close_modes`; the ledger, the launch's count and the exit follow); 0 where a block has none
-TIMELINE_STRIDE = 6
+#: modes' update (:func:`_close_modes`; the ledger, the launch's count and the exit follow), then the close's sums in
+#: parts: thread 0 past its fence, with the drive's values, with its own cell row's values, with the block's
+#: first reduction (the ledger's cell terms; each stamp waits for its values:
+#: :func:`_globaltimer_after`); 0 where a block has none
+TIMELINE_STRIDE = 10
 #: the phase clocks' columns: those of ``CLOCK_PHASES``, then the global timer at the block's last exit [ns] (the
 #: gap's bookkeeping), the block's launch count, and the timeline: the global timer values of ``TIMELINE_STRIDE`` of
 #: its launch ``n`` [ns] from column ``TIMELINE_COLUMN + TIMELINE_STRIDE * (n % TIMELINE_LAUNCHES)`` (each launch's
@@ -908,6 +931,7 @@ def _close_sums(
     step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
     energy: wp.array2d[wp.float64],
+    stamp: wp.int32,
 ):
     """The first part of the close of case ``case``'s interval, by the block (all its threads) that finished the
     case's interval last; the three parts (this one, :func:`_close_modes`, :func:`_close_ledger`) make the exact
@@ -917,16 +941,24 @@ def _close_sums(
     terms added to ``energy[case]``. This part sums the cells' integrals and modal impulses (``cell_int``: the
     ``INTERVAL_COLUMNS``, then one column per mode), written by the launch's cell blocks and read from L2 (at the
     device's coherence point), into the block's shared particle buffer: the impulses on the ``n_modes`` modes and
-    the ledger's cell terms, ending at a block barrier; it returns the drive [N] at the interval's ends."""
+    the ledger's cell terms, ending at a block barrier; it returns the drive [N] at the interval's ends, the step
+    counter it read, and, where ``stamp`` (a phase-clocks build), thread 0's global timer once it holds the drive's
+    values, its own cell row's and the block's reduction (else 0)."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     c0 = case_cell_start[case]
     n_c = case_cell_count[case]
     interval = wp.float64(n_sub) * dt
     # the drive at the interval's ends first: its loads (the step count, then the samples) overlap the reductions
-    t0 = wp.float64(step_count[0]) * dt
+    n0 = step_count[0]
+    t0 = wp.float64(n0) * dt
     f0 = catmull_rom(drive_samples, case, t0, drive_rate)
     f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
+    g_drive = wp.int64(0)
+    g_loaded = wp.int64(0)
+    g_reduced = wp.int64(0)
+    if stamp != 0 and local == 0:
+        g_drive = _globaltimer_after(f0 + f1)
     # the ledger's cell terms and the cells' impulses on the first 14 modes (each cell's, written by its block
     # beside its integrals) in one wave of reads, then a block reduction of 7 values each
     part = _interval_vec()
@@ -938,6 +970,8 @@ def _close_sums(
                                     _load_l2(cell_int, c, 6), _load_l2(cell_int, c, 0), zero, zero)
         part_a = part_a + _cell_modes(cell_int, c, 0, n_modes)
         part_b = part_b + _cell_modes(cell_int, c, _CLOSE_MODES, n_modes)
+    if stamp != 0 and local == 0:
+        g_loaded = _globaltimer_after(part[0] + part_a[0] + part_b[0])
     if local == 0:
         # the case's ledger as it stands, read with the cells' terms and before the modes' update stores anything
         # (a load after a store waits for the store's round trip: see _close_modes), into the shared buffer after
@@ -947,7 +981,10 @@ def _close_sums(
         _shared_f64(3 * n_modes + 12, energy[case, 7], 1)
     tot = wp.tile_sum(wp.tile(part, preserve_type=True))
     if local == 0:
-        _store_sums(n_modes, tot[0], 5)
+        r = tot[0]
+        _store_sums(n_modes, r, 5)
+        if stamp != 0:
+            g_reduced = _globaltimer_after(r[0])
     tot_a = wp.tile_sum(wp.tile(part_a, preserve_type=True))
     if local == 0:
         _store_sums(0, tot_a[0], n_modes)
@@ -964,7 +1001,7 @@ def _close_sums(
         if local == 0:
             _store_sums(ch, tot_m[0], n_modes - ch)
     block_sync()
-    return f0, f1
+    return f0, f1, n0, g_drive, g_loaded, g_reduced
 
 
 @wp.func
@@ -1268,6 +1305,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             g_passed = wp.int64(0)
             g_sums = wp.int64(0)
             g_modes = wp.int64(0)
+            g_fenced = wp.int64(0)
+            g_drive = wp.int64(0)
+            g_loaded = wp.int64(0)
+            g_reduced = wp.int64(0)
             if wp.static(clocks):
                 t_entry = _clock()
                 g_entry = _globaltimer()
@@ -1796,14 +1837,16 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     t_last = t_now
                 if _shared_i32(0, 0, 0) != 0:
                     _fence()
+                    if wp.static(clocks):
+                        g_fenced = _globaltimer()
                     if sampling:  # the row of the state the launch started from, before the modal update
                         _sample_case(case, local, sample_row, case_cell_start, case_cell_count, cell_sample_out,
                                      modal_q, modal_qd, energy, rec_q, rec_qd, rec_case)
                         block_sync()
                     if close != 0:
-                        f0, f1 = _close_sums(case, local, n_sub, dt, modal_q.shape[1], case_cell_start,
-                                             case_cell_count, drive_samples, drive_rate, step_count, cell_int_out,
-                                             energy)
+                        f0, f1, n0, g_drive, g_loaded, g_reduced = _close_sums(
+                            case, local, n_sub, dt, modal_q.shape[1], case_cell_start, case_cell_count, drive_samples,
+                            drive_rate, step_count, cell_int_out, energy, wp.static(int(clocks)))
                         if wp.static(clocks):
                             g_sums = _globaltimer()
                         _close_modes(case, local, n_sub, dt, f0, f1, modal_omega, modal_zeta, modal_mass, drive_psi,
@@ -1813,9 +1856,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         _close_ledger(case, local, n_sub, dt, f0, f1, modal_q.shape[1], energy)
                         if local == 0 and close_count.shape[0] == 2:
                             # the one case's close read the step counter (all its threads, before the barrier that
-                            # ended its modes' update) and no other block reads it: advanced here, without the
-                            # launch's count of finished blocks (a fence and an atomic on the close's path)
-                            step_count[0] = step_count[0] + wp.int64(n_sub)
+                            # ended its modes' update) and no other block reads it: advanced here from the value it
+                            # read (no second load), without the launch's count of finished blocks (a fence and an
+                            # atomic on the close's path)
+                            step_count[0] = n0 + wp.int64(n_sub)
                 n_cases = close_count.shape[0] - 1
                 if local == 0 and close != 0 and n_cases > 1:
                     # several cases: the launch's last block advances the step counter, after every case's close
@@ -1857,6 +1901,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     clock_out[c, slot + 3] = g_passed
                     clock_out[c, slot + 4] = g_sums
                     clock_out[c, slot + 5] = g_modes
+                    clock_out[c, slot + 6] = g_fenced
+                    clock_out[c, slot + 7] = g_drive
+                    clock_out[c, slot + 8] = g_loaded
+                    clock_out[c, slot + 9] = g_reduced
                     clock_out[c, wp.static(LAUNCH_COUNT_COLUMN)] = n_launch + wp.int64(1)
 
         _VARIANTS[key] = wp.kernel(subcycle_particles, launch_bounds=key[:2], module="unique",

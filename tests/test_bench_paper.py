@@ -98,8 +98,8 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     boundary 280 ns less, the entries' spread 20, the mean span 600, the longest 700, and the critical span less
     the mean 120; cell 2 finishes every launch last. Each block arrives at its counter 5 ns before its exit, but
     cell 2 100 ns before (its close): the last arrival (620) less the mean (1720 / 3) and cell 2's close of 100,
-    whose counter takes 2 ns, its sums 28, its modes 30 and its ledger and count 40. A
-    ring read in slot order, not launch order, shifts the period's median."""
+    whose counter takes 2 ns, its sums 28 (fence 3, drive 5, loads 7, reduction 11, rest 2), its modes 30 and its
+    ledger and count 40. A ring read in slot order, not launch order, shifts the period's median."""
     from warpdamp.kernels.subcycle import (CLOCK_COLUMNS, LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES,
                                            TIMELINE_STRIDE)
 
@@ -120,6 +120,7 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
             if c == 2 and k != 60:  # cell 2 closes: its sums and modes end 30 and 60 ns after its arrival
                 ck[c, col + 4] = done + 30
                 ck[c, col + 5] = done + 60
+                ck[c, col + 6: col + 10] = done + np.cumsum([2 + 3, 5, 7, 11])
     t = _bench_module().launch_timeline(ck)
     assert t["timeline_launches"] == 62
     ns = t["timeline_ns"]
@@ -130,6 +131,8 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     assert ns["last arrival less mean arrival"] == pytest.approx(620 - 1720 / 3)
     assert ns["last block's close"] == 100
     assert (ns["close: counter"], ns["close: sums"], ns["close: modes"], ns["close: ledger and count"]) == (2, 28, 30, 40)
+    parts = ("sums: fence", "sums: drive", "sums: loads", "sums: reduction", "sums: rest")
+    assert tuple(ns[key] for key in parts) == (3, 5, 7, 11, 2) and sum(ns[key] for key in parts) == ns["close: sums"]
     assert t["timeline_last_cells"] == 1 and t["timeline_last_cell_share"] == 1.0 and t["timeline_last_cell"] == 2
     # cells whose launch counts differ (a table of several solvers, or a cut run) give no timeline, nor a table
     # whose timer read 0 (the CPU's)

@@ -712,7 +712,7 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         # its counter between its entry and its exit, and its exit before its next entry
         assert 41 < TIMELINE_LAUNCHES
         ring = ck[:, TIMELINE_COLUMN:].reshape(model.n_cells, TIMELINE_LAUNCHES, TIMELINE_STRIDE)
-        entry, exit_, done, passed, sums, modes = (ring[..., j] for j in range(6))
+        entry, exit_, done, passed, sums, modes, fenced, drive, loaded, reduced = (ring[..., j] for j in range(10))
         assert np.all(entry[:, :41] > 0) and np.all(exit_[:, :41] >= done[:, :41])
         assert np.all(done[:, :41] >= entry[:, :41])
         # every interval's launch passes its counter (the initialization's evaluation has none)
@@ -724,6 +724,10 @@ def test_the_phase_clocks_build_runs_the_same_interval_and_compiles_for_sm90(dev
         sums, modes = sums[:, :41], modes[:, :41]
         assert np.all(sums[closer] >= passed[:, :41][closer]) and np.all(modes[closer] >= sums[closer])
         assert np.all(exit_[:, :41][closer] >= modes[closer]) and not modes[~closer].any()
+        # the sums' parts in order between the passing and the sums' end, each stamped once its values are in
+        parts = [passed[:, :41]] + [a[:, :41] for a in (fenced, drive, loaded, reduced)] + [sums]
+        assert all(np.all(b[closer] >= a[closer]) for a, b in zip(parts[:-1], parts[1:]))
+        assert not any(a[:, :41][~closer].any() or a[:, 41:].any() for a in (fenced, drive, loaded, reduced))
         assert np.all(entry[:, 1:41] > exit_[:, :40]) and not entry[:, 41:].any()
     # the build a CUDA run of one case takes (8 lanes, 224 threads)
     kernel = subcycle_particles_kernel(224, 1, "float64", True, lanes=8, layout="owner")
