@@ -917,6 +917,21 @@ def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
         _shared_f64(base + 6, r[6], 1)
 
 
+#: the shared particle buffer's double that hands the step counter to the closer's threads (:func:`_close_handover`)
+_STEP_SLOT = wp.constant(MAX_CELL_PARTICLES * STRIDE - 1)
+
+
+@wp.func
+def _close_handover(closer: wp.int32, c0: wp.int32, n_c: wp.int32, n0: wp.int64):
+    """Thread 0's count result and the close's first reads to the block's threads, for after the barrier that follows
+    it: whether the block closes its case (shared int 0), the case's first cell and cell count (ints 1, 2), the step
+    counter at the launch's start (the particle buffer's last double, exact to 2^53 steps)."""
+    _shared_i32(0, closer, 1)
+    _shared_i32(1, c0, 1)
+    _shared_i32(2, n_c, 1)
+    _shared_f64(_STEP_SLOT, wp.float64(n0), 1)
+
+
 @wp.func
 def _close_sums(
     case: wp.int32,
@@ -924,11 +939,11 @@ def _close_sums(
     n_sub: wp.int32,
     dt: wp.float64,
     n_modes: wp.int32,
-    case_cell_start: wp.array[wp.int32],
-    case_cell_count: wp.array[wp.int32],
+    c0: wp.int32,
+    n_c: wp.int32,
+    n0: wp.int64,
     drive_samples: wp.array2d[wp.float64],
     drive_rate: wp.float64,
-    step_count: wp.array[wp.int64],
     cell_int: wp.array2d[wp.float64],
     energy: wp.array2d[wp.float64],
     stamp: wp.int32,
@@ -941,16 +956,14 @@ def _close_sums(
     terms added to ``energy[case]``. This part sums the cells' integrals and modal impulses (``cell_int``: the
     ``INTERVAL_COLUMNS``, then one column per mode), written by the launch's cell blocks and read from L2 (at the
     device's coherence point), into the block's shared particle buffer: the impulses on the ``n_modes`` modes and
-    the ledger's cell terms, ending at a block barrier; it returns the drive [N] at the interval's ends, the step
-    counter it read, and, where ``stamp`` (a phase-clocks build), thread 0's global timer once it holds the drive's
+    the ledger's cell terms, ending at a block barrier. The case's cells ``c0 .. c0 + n_c - 1`` and the step counter
+    ``n0`` come from the closer's thread 0, read before its fence (:func:`_close_handover`), so that the first wave
+    of loads waits on no round trip. It returns the drive [N] at the interval's ends and, where ``stamp`` (a phase-clocks build), thread 0's global timer once it holds the drive's
     values, its own cell row's and the block's reduction (else 0)."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
-    c0 = case_cell_start[case]
-    n_c = case_cell_count[case]
     interval = wp.float64(n_sub) * dt
-    # the drive at the interval's ends first: its loads (the step count, then the samples) overlap the reductions
-    n0 = step_count[0]
+    # the drive at the interval's ends first: its loads overlap the reductions
     t0 = wp.float64(n0) * dt
     f0 = catmull_rom(drive_samples, case, t0, drive_rate)
     f1 = catmull_rom(drive_samples, case, t0 + interval, drive_rate)
@@ -1001,7 +1014,7 @@ def _close_sums(
         if local == 0:
             _store_sums(ch, tot_m[0], n_modes - ch)
     block_sync()
-    return f0, f1, n0, g_drive, g_loaded, g_reduced
+    return f0, f1, g_drive, g_loaded, g_reduced
 
 
 @wp.func
@@ -1103,8 +1116,8 @@ def _sample_case(
     case: wp.int32,
     local: wp.int32,
     row: wp.int32,
-    case_cell_start: wp.array[wp.int32],
-    case_cell_count: wp.array[wp.int32],
+    c0: wp.int32,
+    n_c: wp.int32,
     cell_sample: wp.array2d[wp.float64],
     modal_q: wp.array2d[wp.float64],
     modal_qd: wp.array2d[wp.float64],
@@ -1115,7 +1128,8 @@ def _sample_case(
 ):
     """Row ``row`` of case ``case``'s record, by the block that finished the case's sample launch last: its modal
     state and ledger, and the sums over its cells of ``cell_sample[c] = (F_z, M_x, kinetic, potential, elastic)``
-    (read from L2, as :func:`_close_sums` reads the integrals), in the columns of ``record_sample``."""
+    (read from L2, as :func:`_close_sums` reads the integrals; its cells ``c0 .. c0 + n_c - 1``), in the columns of
+    ``record_sample``."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     n_modes = modal_q.shape[1]
@@ -1129,9 +1143,8 @@ def _sample_case(
     e = zero
     if local < 8:
         e = energy[case, local]
-    c0 = case_cell_start[case]
     part = _interval_vec()
-    for k in range(local, case_cell_count[case], nb):
+    for k in range(local, n_c, nb):
         c = c0 + k
         part = part + _interval_vec(_load_l2(cell_sample, c, 2), _load_l2(cell_sample, c, 3),
                                     _load_l2(cell_sample, c, 4), _load_l2(cell_sample, c, 0),
@@ -1160,8 +1173,8 @@ def _sample_case(
 
 
 #: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode, 5 sums and the 8
-#: ledger terms)
-MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 13) // 3
+#: ledger terms; its last double is the step counter's, ``_STEP_SLOT``)
+MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 14) // 3
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
@@ -1823,12 +1836,18 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 # the last of the case's blocks (its cells and its case block) to get here closes its interval or
                 # writes its sample
                 if local == 0:
+                    # the close's first reads, before the fence (whose L1 invalidation would make each an L2 round
+                    # trip on the close's path) and overlapping it: the case's cells and the step counter (no block
+                    # advances it before every block of the launch has counted)
+                    c0_case = case_cell_start[case]
+                    n_c_case = case_cell_count[case]
+                    n0_case = step_count[0]
                     _fence()
                     closer = wp.int32(0)
-                    if wp.atomic_add(close_count, case, 1) == case_cell_count[case]:
+                    if wp.atomic_add(close_count, case, 1) == n_c_case:
                         closer = wp.int32(1)
                         close_count[case] = 0
-                    _shared_i32(0, closer, 1)
+                    _close_handover(closer, c0_case, n_c_case, n0_case)
                 block_sync()
                 if wp.static(clocks):
                     g_passed = _globaltimer()
@@ -1839,14 +1858,17 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     _fence()
                     if wp.static(clocks):
                         g_fenced = _globaltimer()
+                    c0_case = _shared_i32(1, 0, 0)
+                    n_c_case = _shared_i32(2, 0, 0)
                     if sampling:  # the row of the state the launch started from, before the modal update
-                        _sample_case(case, local, sample_row, case_cell_start, case_cell_count, cell_sample_out,
-                                     modal_q, modal_qd, energy, rec_q, rec_qd, rec_case)
+                        _sample_case(case, local, sample_row, c0_case, n_c_case, cell_sample_out, modal_q, modal_qd,
+                                     energy, rec_q, rec_qd, rec_case)
                         block_sync()
                     if close != 0:
-                        f0, f1, n0, g_drive, g_loaded, g_reduced = _close_sums(
-                            case, local, n_sub, dt, modal_q.shape[1], case_cell_start, case_cell_count, drive_samples,
-                            drive_rate, step_count, cell_int_out, energy, wp.static(int(clocks)))
+                        n0 = wp.int64(_shared_f64(_STEP_SLOT, zero, 0))
+                        f0, f1, g_drive, g_loaded, g_reduced = _close_sums(
+                            case, local, n_sub, dt, modal_q.shape[1], c0_case, n_c_case, n0, drive_samples,
+                            drive_rate, cell_int_out, energy, wp.static(int(clocks)))
                         if wp.static(clocks):
                             g_sums = _globaltimer()
                         _close_modes(case, local, n_sub, dt, f0, f1, modal_omega, modal_zeta, modal_mass, drive_psi,
@@ -1863,10 +1885,10 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 n_cases = close_count.shape[0] - 1
                 if local == 0 and close != 0 and n_cases > 1:
                     # several cases: the launch's last block advances the step counter, after every case's close
-                    # read it
+                    # read it (from the value its thread 0 read before the case's count)
                     _fence()
                     if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:
-                        step_count[0] = step_count[0] + wp.int64(n_sub)
+                        step_count[0] = wp.int64(_shared_f64(_STEP_SLOT, zero, 0)) + wp.int64(n_sub)
                         close_count[n_cases] = 0
                 if wp.static(clocks):
                     t_now = _clock()
