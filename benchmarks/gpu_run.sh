@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [quick|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -151,6 +151,23 @@ for what in "${@:-all}"; do
       T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
         --drive-rms $rms --variants 8:float64:1:owner
     done ;;
+  esac
+  case $what in
+  handover)
+    # the close's handover and stamped sums (this commit) against .device/base (8a1c6d6: atomics; f1d9466: L2
+    # loads), ~7 min: the timeline with the sums' parts, one case alternating, 16 cases against 8a1c6d6's, then the
+    # CUDA tests of the close, the ring, the mixed cells and the batches' close
+    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
+      --variants 8:float64:1:owner
+    alternate 120 0.05
+    T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
+      --phase-clocks --variants 1:float64:16:owner:10
+    if [ -d /tmp/wdb_b_8a1c6d6 ]; then
+      echo "baseline b_8a1c6d6:" | tee -a "$OUT/bench.txt"
+      PYTHONPATH=/tmp/w:/tmp/wdb_b_8a1c6d6 T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
+        --subcycle-steps 10 --variants 1:float64:16:owner:10
+    fi
+    cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder or cases" ;;
   esac
   case $what in
   l2close)
