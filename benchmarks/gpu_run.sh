@@ -155,13 +155,14 @@ for what in "${@:-all}"; do
   case $what in
   handover)
     # the close's handover and stamped sums (this commit) against .device/base (8a1c6d6: atomics; f1d9466: L2
-    # loads), ~7 min: the timeline with the sums' parts, one case alternating, 16 cases against 8a1c6d6's, then the
+    # loads), ~6 min: the timeline with the sums' parts, one case against both, 16 cases against 8a1c6d6's, then the
     # CUDA tests of the close, the ring, the mixed cells and the batches' close
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1:owner
-    alternate 120 0.05
+    T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
+    baselines 0.05
     T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-      --phase-clocks --variants 1:float64:16:owner:10
+      --variants 1:float64:16:owner:10
     if [ -d /tmp/wdb_b_8a1c6d6 ]; then
       echo "baseline b_8a1c6d6:" | tee -a "$OUT/bench.txt"
       PYTHONPATH=/tmp/w:/tmp/wdb_b_8a1c6d6 T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
