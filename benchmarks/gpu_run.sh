@@ -156,7 +156,7 @@ for what in "${@:-all}"; do
   handovermin)
     # the handover's CUDA tests first (the close, the riding sample, the batches' close, the ring), then its timeline
     # with the sums' parts and one case of each baseline of .device/base (~4 min)
-    cudaclose 150 " or phase_clocks or cases"
+    cudaclose 150 " or phase_clocks or cases or close_sums or converges"
     T=${T1:-100} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1:owner
     baselines 0.04 ;;
