@@ -958,8 +958,9 @@ def _close_sums(
     device's coherence point), into the block's shared particle buffer: the impulses on the ``n_modes`` modes and
     the ledger's cell terms, ending at a block barrier. The case's cells ``c0 .. c0 + n_c - 1`` and the step counter
     ``n0`` come from the closer's thread 0, read before its fence (:func:`_close_handover`), so that the first wave
-    of loads waits on no round trip. It returns the drive [N] at the interval's ends and, where ``stamp`` (a phase-clocks build), thread 0's global timer once it holds the drive's
-    values, its own cell row's and the block's reduction (else 0)."""
+    of loads waits on no round trip. It returns the drive [N] at the interval's ends and, where ``stamp`` (a
+    phase-clocks build), thread 0's global timer once it holds the drive's values, its own cell row's and the
+    block's first reduction (else 0)."""
     nb = wp.block_dim()
     zero = wp.float64(0.0)
     interval = wp.float64(n_sub) * dt
@@ -1303,8 +1304,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             block per case after them (which moves no particle, so that a case without cells closes too), and
             the block that finishes a case's interval last (a counter per case in ``close_count``, reset by it)
             updates the case's modes, modal accelerations and ledger (:func:`_close_sums`); with one case that
-            block, with several the last block of the launch, advances ``step_count`` by ``n_sub``. With ``sample_row`` >= 0 the launch first takes a
-            recorder sample of the state it starts from (grid as for ``close``; with ``eval_only`` the sample alone):
+            block, with several the last block of the launch, advances ``step_count`` by ``n_sub``. With
+            ``sample_row`` >= 0 the launch first takes a recorder sample of the state it starts from (grid as for ``close``; with ``eval_only`` the sample alone):
             the evaluation of that state, whose loads and particle energies each cell block writes into
             ``cell_sample_out[c] = (F_z [N], M_x [N m], kinetic [J], gravitational potential [J], contact elastic
             [J])``, then the launch's steps (whose first list rebuild is the sample's); the last block of each case
