@@ -1306,11 +1306,11 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
             updates the case's modes, modal accelerations and ledger (:func:`_close_sums`); with one case that
             block, with several the last block of the launch, advances ``step_count`` by ``n_sub``. With
             ``sample_row`` >= 0 the launch first takes a recorder sample of the state it starts from (grid as for
-            ``close``; with ``eval_only`` the sample alone): the evaluation of that state, whose loads and particle energies each cell block writes into
-            ``cell_sample_out[c] = (F_z [N], M_x [N m], kinetic [J], gravitational potential [J], contact elastic
-            [J])``, then the launch's steps (whose first list rebuild is the sample's); the last block of each case
-            writes the case's row ``sample_row`` of ``rec_q``, ``rec_qd``, ``rec_case`` (the layout of
-            ``record_sample``'s) before the case's modal update.
+            ``close``; with ``eval_only`` the sample alone): the evaluation of that state, whose loads and particle
+            energies each cell block writes into ``cell_sample_out[c] = (F_z [N], M_x [N m], kinetic [J],
+            gravitational potential [J], contact elastic [J])``, then the launch's steps (whose first list rebuild
+            is the sample's); the last block of each case writes the case's row ``sample_row`` of ``rec_q``,
+            ``rec_qd``, ``rec_case`` (the layout of ``record_sample``'s) before the case's modal update.
             """
             c, local = wp.tid()
             t_entry = wp.int64(0)
