@@ -45,6 +45,17 @@ baselines() {
       --subcycle-steps 10 --variants 8:float64:1
   done
 }
+# every baseline package of .device/base, 16 cases at one lane (the batch default), 10 ms after a 20 ms settle and
+# 10 ms of drive:  basebatch
+basebatch() {
+  for tarball in "$repo"/.device/base/*.tar; do
+    [ -f "$tarball" ] || continue
+    name=$(basename "$tarball" .tar)
+    echo "baseline $name:" | tee -a "$OUT/bench.txt"
+    PYTHONPATH=/tmp/w:/tmp/wdb_$name T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
+      --subcycle-steps 10 --variants 1:float64:16:owner:10
+  done
+}
 # this commit and the baselines of .device/base, one case each, alternating, two rounds:  alternate TIMEOUT SIM
 alternate() {
   for i in 1 2; do
@@ -178,11 +189,7 @@ for what in "${@:-all}"; do
     baselines 0.05
     T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
       --variants 1:float64:16:owner:10
-    if [ -d /tmp/wdb_b_8a1c6d6 ]; then
-      echo "baseline b_8a1c6d6:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_b_8a1c6d6 T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
-        --subcycle-steps 10 --variants 1:float64:16:owner:10
-    fi
+    basebatch
     cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder or cases" ;;
   esac
   case $what in
@@ -195,12 +202,7 @@ for what in "${@:-all}"; do
     alternate 120 0.05
     T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
       --variants 1:float64:16:owner:10,1:float32:16:owner:10
-    for tarball in "$repo"/.device/base/*.tar; do
-      name=$(basename "$tarball" .tar)
-      echo "baseline $name:" | tee -a "$OUT/bench.txt"
-      PYTHONPATH=/tmp/w:/tmp/wdb_$name T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 \
-        --subcycle-steps 10 --variants 1:float64:16:owner:10
-    done
+    basebatch
     cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder" ;;
   esac
   case $what in
