@@ -161,3 +161,25 @@ def test_the_launch_timeline_reads_a_baseline_packages_two_stamp_ring(monkeypatc
     assert t["timeline_ns"]["period"] == 1000 and t["timeline_ns"]["longest span"] == 400
     assert not any("close" in key or "arrival" in key for key in t["timeline_ns"])
     assert t["timeline_last_cell"] == 1
+
+
+def test_the_bitwise_state_comparison_fails_on_one_changed_bit(tmp_path, capsys):
+    """``benchmarks/bitwise_state.py --compare``: two equal state files compare equal (exit 0); flipping the lowest
+    bit of one modal coordinate, or a different number of modes, makes it exit 1 and name the arrays."""
+    tool = benchmark_module("bitwise_state")
+    rng = np.random.default_rng(3)
+    fields = {name: rng.standard_normal((2, 3)) for name in ("particle_q", "particle_qd", "modal_q", "modal_qd",
+                                                             "energy")}
+    a, b, c, d = (str(tmp_path / f"{k}.npz") for k in "abcd")
+    np.savez(a, **fields)
+    np.savez(b, **fields)
+    assert tool.main(["--compare", a, b]) == 0
+    flipped = dict(fields, modal_q=fields["modal_q"].copy())
+    flipped["modal_q"].view(np.int64)[0, 0] ^= 1
+    np.savez(c, **flipped)
+    capsys.readouterr()
+    assert tool.main(["--compare", a, c]) == 1
+    out = capsys.readouterr().out
+    assert "modal_q: DIFFERENT" in out and "particle_q: bitwise equal" in out
+    np.savez(d, **dict(fields, modal_q=np.zeros((2, 4))))
+    assert tool.main(["--compare", a, d]) == 1 and "shapes" in capsys.readouterr().out
