@@ -159,8 +159,8 @@ def launch_timeline(clock: np.ndarray) -> dict:
     whose last block closed its case, the close's parts: the counter (fence, count, barrier), the sums, the modes'
     update, the ledger with the launch's count; where the ring keeps them (``TIMELINE_STRIDE`` 10), the sums in parts:
     the closer's fence (with a riding sample's row), the drive's reads, the wave of cell-row loads, the first block
-    reduction (the ledger's cell terms), and the rest of the sums (the modes' reductions and the barrier). Also how many distinct cells
-    finished a launch last, the most frequent one and its share."""
+    reduction (the ledger's cell terms), and the rest of the sums (the modes' reductions and the barrier). Also how
+    many distinct cells finished a launch last, the most frequent one and its share."""
     from warpdamp.kernels import subcycle
     from warpdamp.kernels.subcycle import LAUNCH_COUNT_COLUMN, TIMELINE_COLUMN, TIMELINE_LAUNCHES
 

@@ -1878,15 +1878,14 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                             g_modes = _globaltimer()
                         _close_ledger(case, local, n_sub, dt, f0, f1, modal_q.shape[1], energy)
                         if local == 0 and close_count.shape[0] == 2:
-                            # the one case's close read the step counter (all its threads, before the barrier that
-                            # ended its modes' update) and no other block reads it: advanced here from the value it
-                            # read (no second load), without the launch's count of finished blocks (a fence and an
-                            # atomic on the close's path)
+                            # with one case its closer counted last, so every block has read the step counter
+                            # (before its count): advanced here from the value handed over (no second load), without
+                            # the launch's count of finished blocks (a fence and an atomic on the close's path)
                             step_count[0] = n0 + wp.int64(n_sub)
                 n_cases = close_count.shape[0] - 1
                 if local == 0 and close != 0 and n_cases > 1:
-                    # several cases: the launch's last block advances the step counter, after every case's close
-                    # read it (from the value its thread 0 read before the case's count)
+                    # several cases: the launch's last block advances the step counter, once every block has read
+                    # it (each before its case's count), from the value its thread 0 read
                     _fence()
                     if wp.atomic_add(close_count, n_cases, 1) == n_cells + n_cases - 1:
                         step_count[0] = wp.int64(_shared_f64(_STEP_SLOT, zero, 0)) + wp.int64(n_sub)

@@ -130,7 +130,8 @@ def test_the_launch_timeline_reads_its_ring_launch_by_launch():
     assert ns["critical less mean span"] == 120
     assert ns["last arrival less mean arrival"] == pytest.approx(620 - 1720 / 3)
     assert ns["last block's close"] == 100
-    assert (ns["close: counter"], ns["close: sums"], ns["close: modes"], ns["close: ledger and count"]) == (2, 28, 30, 40)
+    close = ("close: counter", "close: sums", "close: modes", "close: ledger and count")
+    assert tuple(ns[key] for key in close) == (2, 28, 30, 40)
     parts = ("sums: fence", "sums: drive", "sums: loads", "sums: reduction", "sums: rest")
     assert tuple(ns[key] for key in parts) == (3, 5, 7, 11, 2) and sum(ns[key] for key in parts) == ns["close: sums"]
     assert t["timeline_last_cells"] == 1 and t["timeline_last_cell_share"] == 1.0 and t["timeline_last_cell"] == 2
