@@ -80,6 +80,8 @@ def main(argv=None) -> int:
                     "only)")
     ap.add_argument("--precision", default="float64", choices=("float64", "float32"),
                     help="the contact law's precision (float32: kernels/contact_f32.py), default float64")
+    ap.add_argument("--layout", default="owner", choices=("owner", "items"),
+                    help="the contact layout, default owner (the stage count assumes it)")
     ap.add_argument("--out", default=None, help="folder for the build and k.sass (default: a temporary one)")
     ap.add_argument("--cuobjdump", default=None, help="path of cuobjdump")
     args = ap.parse_args(argv)
@@ -96,7 +98,7 @@ def main(argv=None) -> int:
     out = args.out or tempfile.mkdtemp(prefix="sass_stage_")
     shutil.rmtree(out, ignore_errors=True)
     kernel = subcycle.subcycle_particles_kernel(args.threads, args.min_blocks, args.precision, lanes=args.lanes,
-                                                layout="owner")
+                                                layout=args.layout)
     kernel.module.options["block_dim"] = args.threads
     wp.compile_aot_module(kernel.module, arch=90, module_dir=out, use_ptx=False)
     cubin = glob.glob(os.path.join(out, "*.cubin"))[0]
@@ -107,7 +109,7 @@ def main(argv=None) -> int:
         fh.write(sass)
     usage = re.search(r"REG:(\d+) STACK:(\d+) SHARED:(\d+)", res)
     local = sum(1 for m in map(_LINE.match, sass.splitlines()) if m and re.search(r"\b(LDL|STL)\b", m.group(2)))
-    print(f"owner layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
+    print(f"{args.layout} layout, {args.lanes} lanes, launch bound ({args.threads}, {args.min_blocks}), sm_90, "
           f"{args.precision} law")
     if usage:
         print(f"registers {usage.group(1)}, stack {usage.group(2)} B, static shared {usage.group(3)} B, "

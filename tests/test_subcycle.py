@@ -617,6 +617,36 @@ def test_interval_close_of_cases_without_particles_or_cells(device, lanes):
     assert np.array_equal(got_case[1, :, :8], st.energy.numpy()) and not np.any(got_case[1, :, 8:])
 
 
+def test_the_close_adds_the_partial_sums_of_every_warp_that_holds_cells(device):
+    """The interval's close sums its cells' integrals and impulses by warps (each warp's butterfly, then the warps'
+    partial sums): 40 cells of 2 particles in 64-thread blocks (32 lanes a particle), so that the closer's second warp
+    holds cells 32-39, against a close whose threads hold every cell in one warp (one thread on the CPU, one lane a
+    particle on CUDA): the same run to round-off (on CUDA the lanes also split the contact sums differently). A
+    close that dropped the second warp's partials errs by ~1e-3 in the modal velocities and the ledger."""
+    import warp as wp
+
+    model, st = settled_bed({"cells": {"layout": "list", "positions": list(np.round(np.linspace(0.40, 0.83, 40), 4))},
+                             "particles": {"per_cell": 2}, "run": {"duration": 0.01, "settle_time": 0.002}}, device)
+    a, b = model.copy_state(st), model.copy_state(st)
+    for x in (a, b):
+        x.energy.assign(st.energy)
+        x.modal_qd.assign(st.modal_qd)
+    one = SolverSubcycle(model, n_sub=5, lanes=None if device == "cpu" else 1)
+    one.step(a, 50)
+    saved = wp.config.enable_cpu_blocks
+    wp.config.enable_cpu_blocks = True
+    try:
+        two = SolverSubcycle(model, n_sub=5, lanes=32)
+        assert two.block_dim == 64 and model.n_cells == 40
+        two.step(b, 50)
+    finally:
+        wp.config.enable_cpu_blocks = saved
+    assert one.block_dim == (1 if device == "cpu" else 32)
+    for name in ("particle_q", "particle_qd", "modal_q", "modal_qd", "energy"):
+        x, y = getattr(a, name).numpy(), getattr(b, name).numpy()
+        assert np.max(np.abs(x - y)) <= (1e-12 if device == "cpu" else 1e-9) * np.max(np.abs(x)), name
+
+
 @pytest.mark.parametrize("lanes", [None, 1, 8])
 def test_recorder_samples_riding_on_the_next_interval_equal_sample_launches(device, lanes):
     """A record block of the subcycled solver takes each row's sample in the launch of the next interval (the
