@@ -323,42 +323,6 @@ def _group_split_sum(v: _vec6d, lanes: wp.int32) -> _vec6d:
     ...
 
 
-_WARP_SUM7 = """
-wp::vec_t<7, wp::float64> r = v;
-#if defined(__CUDA_ARCH__)
-if (active) {
-#pragma unroll
-    for (int o = 16; o > 0; o >>= 1) {
-#pragma unroll
-        for (int k = 0; k < 7; ++k) r[k] += __shfl_xor_sync(0xffffffffu, r[k], o);
-    }
-}
-#elif WP_TILE_BLOCK_DIM > 1
-static double xch[7 * WP_TILE_BLOCK_DIM];
-int t = wp_cpu_get_thread_idx();
-for (int k = 0; k < 7; ++k) xch[7 * t + k] = r[k];
-WP_TILE_SYNC();
-int base = t & ~31;
-for (int k = 0; k < 7; ++k) {
-    double a = 0.0;
-    for (int l = 0; l < 32 && base + l < WP_TILE_BLOCK_DIM; ++l) a += xch[7 * (base + l) + k];
-    r[k] = a;
-}
-WP_TILE_SYNC();
-#endif
-return r;
-"""
-
-
-@wp.func_native(_WARP_SUM7)
-def _warp_sum7(v: _interval_vec, active: wp.int32) -> _interval_vec:
-    """Sum of ``v`` over this thread's warp (an xor butterfly of the 7 components together; the same in every lane),
-    where ``active`` (the same in the whole warp); else ``v`` unchanged, without a shuffle (CUDA: a warp that holds
-    nothing to sum skips the butterfly; on the CPU's fibers every thread of the block takes part and every warp
-    sums). All 32 lanes of the warp (on the CPU's fibers, all threads of the block) must take part."""
-    ...
-
-
 @wp.func
 def _advance_parts(p: wp.int32, sub: wp.int32, ln: wp.int32, rd: wp.int32, wr: wp.int32, s: wp.int32,
                    f: wp.vec3d, tq: wp.vec3d, b: wp.float64, h6: wp.float64, dt: wp.float64, gravity: wp.vec3d,
@@ -953,11 +917,6 @@ def _store_sums(base: wp.int32, r: _interval_vec, n: wp.int32):
         _shared_f64(base + 6, r[6], 1)
 
 
-#: the close's reduction values (the ledger's 5 cell terms, the impulses on 14 modes) and its scratch in the shared
-#: particle buffer, before the step counter's slot: each warp's partial sums (:func:`_close_sums`)
-_CLOSE_VALUES = 5 + 2 * INTERVAL_COLUMNS
-_CLOSE_VALUES_C = wp.constant(_CLOSE_VALUES)
-_SCRATCH = wp.constant(MAX_CELL_PARTICLES * STRIDE - 1 - _CLOSE_VALUES * (MAX_BLOCK // 32))
 #: the shared particle buffer's double that hands the step counter to the closer's threads (:func:`_close_handover`)
 _STEP_SLOT = wp.constant(MAX_CELL_PARTICLES * STRIDE - 1)
 
@@ -1034,32 +993,19 @@ def _close_sums(
         _store_sums(3 * n_modes + 5, _interval_vec(energy[case, 0], energy[case, 1], energy[case, 2], energy[case, 3],
                                                    energy[case, 4], energy[case, 5], energy[case, 6]), 7)
         _shared_f64(3 * n_modes + 12, energy[case, 7], 1)
-    # the three reductions at once, with one barrier: the butterflies of the warps that hold cells (their shuffles
-    # independent), the warps' partials into the buffer's scratch, then value v's sum over the warps by thread v into
-    # its place in the buffer (the ledger's 5 cell terms after the modes' impulses, the impulses on the first 14
-    # modes)
-    n_w = (wp.min(n_c, nb) + 31) / 32
-    active = wp.where(local / 32 < n_w, 1, 0)
-    sum_p = _warp_sum7(part, active)
-    sum_a = _warp_sum7(part_a, active)
-    sum_b = _warp_sum7(part_b, active)
-    if local % 32 == 0 and active != 0:
-        w0 = _SCRATCH + _CLOSE_VALUES_C * (local / 32)
-        _store_sums(w0, sum_p, 5)
-        _store_sums(w0 + 5, sum_a, 7)
-        _store_sums(w0 + 12, sum_b, 7)
-    block_sync()
-    for v in range(local, _CLOSE_VALUES_C, nb):
-        s = _shared_f64(_SCRATCH + v, zero, 0)
-        for w in range(1, n_w):
-            s = s + _shared_f64(_SCRATCH + _CLOSE_VALUES_C * w + v, zero, 0)
-        m = v - 5
-        if v < 5:
-            _shared_f64(n_modes + v, s, 1)
-        elif m < n_modes:
-            _shared_f64(m, s, 1)
-    if stamp != 0 and local == 0:
-        g_reduced = _globaltimer_after(_shared_f64(n_modes, zero, 0))
+    tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+    if local == 0:
+        r = tot[0]
+        _store_sums(n_modes, r, 5)
+        if stamp != 0:
+            g_reduced = _globaltimer_after(r[0])
+    tot_a = wp.tile_sum(wp.tile(part_a, preserve_type=True))
+    if local == 0:
+        _store_sums(0, tot_a[0], n_modes)
+    if n_modes > _CLOSE_MODES:
+        tot_b = wp.tile_sum(wp.tile(part_b, preserve_type=True))
+        if local == 0:
+            _store_sums(_CLOSE_MODES, tot_b[0], n_modes - _CLOSE_MODES)
     # the modes past the first 14, 7 a block reduction
     for ch in range(2 * _CLOSE_MODES, n_modes, _CLOSE_MODES):
         part_m = _interval_vec()
@@ -1229,7 +1175,7 @@ def _sample_case(
 
 #: modes the interval's close holds in the block's shared particle buffer (3 doubles a mode, 5 sums and the 8
 #: ledger terms; its last double is the step counter's, ``_STEP_SLOT``)
-MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 14 - _CLOSE_VALUES * (MAX_BLOCK // 32)) // 3
+MAX_MODES = (MAX_CELL_PARTICLES * STRIDE - 14) // 3
 
 
 def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1, contact_precision: str = "float64",
