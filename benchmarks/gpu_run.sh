@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [columns|reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -170,10 +170,10 @@ for what in "${@:-all}"; do
     cudaclose ${T1:-90} " or phase_clocks" ;;
   esac
   case $what in
-  reduce)
-    # the close's one-barrier reduction (this commit) against .device/base (f1d9466: L2 loads; 66b0aee: the
-    # handover), ~6 min: the CUDA tests of the close first, the timeline with the sums' parts, one case alternating
-    # with both, 16 cases against both
+  reduce|columns)
+    # the close's one-barrier reduction (2a2b69b, reduce) or the cells' integrals stored column by column (columns)
+    # against .device/base, ~6 min: the CUDA tests of the close first, the timeline with the sums' parts, one case
+    # alternating with the baselines, 16 cases against them
     cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
     T=${T1:-100} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps 10 --phase-clocks \
       --variants 8:float64:1:owner

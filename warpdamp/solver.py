@@ -418,15 +418,17 @@ class SolverSubcycle:
         self.use_graph = bool(use_graph) and cuda
         self._reference = SolverRK4(model, use_graph=False)
         d = model.device
-        # each cell's interval integrals, then its impulse on every mode (the close reads them in one wave)
-        self.cell_int = wp.zeros((max(model.n_cells, 1), INTERVAL_COLUMNS + model.n_modes), dtype=wp.float64,
-                                 device=d)
+        # each cell's interval integrals, then its impulse on every mode (the close reads them in one wave), indexed
+        # [cell, column] and stored column by column (a transposed view), so that the close's threads, a cell each,
+        # read consecutive doubles (a warp's load one or two L2 lines, not 32 rows)
+        self.cell_int = wp.zeros((INTERVAL_COLUMNS + model.n_modes, max(model.n_cells, 1)), dtype=wp.float64,
+                                 device=d).transpose()
         # the interval's close: blocks done per case, then (batches of several cases) blocks done in the launch,
         # each reset by its last
         self.close_count = wp.zeros(model.n_cases + 1, dtype=wp.int32, device=d)
         # a recorder sample's cell terms (F_z, M_x, kinetic, potential, elastic), and the record arrays of a
         # launch that samples nothing
-        self.cell_sample = wp.zeros((max(model.n_cells, 1), 5), dtype=wp.float64, device=d)
+        self.cell_sample = wp.zeros((5, max(model.n_cells, 1)), dtype=wp.float64, device=d).transpose()  # (as cell_int)
         self._no_record = tuple(wp.zeros((1, 1, 1), dtype=wp.float64, device=d) for _ in range(3))
         self.modal_qdd = wp.zeros((model.n_cases, model.n_modes), dtype=wp.float64, device=d)
         # [0] particle stages too fast for the contact lists, [1] list rebuilds over the item capacity (items
