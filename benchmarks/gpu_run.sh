@@ -31,6 +31,7 @@ git -C "$repo" rev-parse --short HEAD 2>/dev/null | tee -a "$OUT/gpu.txt"
 # first commit); the same command in a checkout of a commit gives that commit's
 (cd "$repo" && echo "tree digest (kernels/*.py warpdamp/*.py) $(cat $(ls kernels/*.py warpdamp/*.py | sort) | sha1sum | cut -c1-16)") \
   | tee -a "$OUT/gpu.txt"
+(cd "$repo" && sha1sum kernels/*.py warpdamp/*.py) > "$OUT/tree_files.txt"  # each file's, to compare with a checkout's
 cd /tmp
 B="$repo/benchmarks/bench_paper.py"
 bench() { timeout ${T:-120} python3 "$B" --device cuda:0 --json "$OUT/bench.jsonl" "$@" 2>&1 | grep -v -e '^Module' -e '^Warp' -e '^ *CUDA' -e '^ *Devices' -e '^ *"c' -e '^ *Kernel' -e '^ */root' | tee -a "$OUT/bench.txt"; }
