@@ -4,11 +4,14 @@ barriers around the stage's group sum (the ``SHFL.BFLY`` butterfly), by opcode, 
 frame and local loads/stores.
 
     python benchmarks/sass_stage.py [--threads 224] [--min-blocks 1] [--lanes 8] [--precision float64]
-        [--out DIR] [--cuobjdump PATH]
+        [--layout owner] [--latency CLASS=N ...] [--out DIR] [--cuobjdump PATH]
 
 ``cuobjdump`` is looked up on PATH, then in the ``nvidia-cuda-cuobjdump`` wheel (``pip install
 nvidia-cuda-cuobjdump nvidia-cuda-nvdisasm``). A static count is not a timing: it says how many instructions a
-stage issues per warp (less the branches not taken), which RESULTS.md reads against the measured stage.
+stage issues per warp (less the branches not taken), which RESULTS.md reads against the measured stage. The two
+chain estimates take the stage as one straight line (both sides of every branch, each loop body once) at assumed
+latencies per class of instruction: the longest chain of dependent results (unlimited issue), and the cycles of one
+warp that issues in order and waits for each instruction's sources.
 """
 
 from __future__ import annotations
@@ -71,6 +74,138 @@ def opcode_counts(instructions: list[str]) -> collections.Counter:
     return ops
 
 
+#: assumed latencies [cycles] of a dependent result on sm_90, by class (a static estimate, not a measurement: the
+#: chain it gives is read against the measured stage, and ``--latency CLASS=N`` redoes it with other figures)
+LATENCY = {"fp64": 8, "mufu": 16, "lds": 30, "shfl": 30, "global": 400, "other": 5}
+_NO_DEST = ("ST", "STS", "STG", "STL", "RED", "BAR", "BRA", "BRX", "BSSY", "BSYNC", "CALL", "RET", "EXIT", "NOP",
+            "WARPSYNC", "YIELD", "BPT", "CCTL", "MEMBAR", "ERRBAR")
+_REG = re.compile(r"\b(U?R\d+|U?P\d+)\b")
+
+
+def latency_class(opcode: str) -> str:
+    """The class of ``LATENCY`` an opcode (with modifiers) belongs to."""
+    base = opcode.split(".")[0]
+    if base in ("DFMA", "DADD", "DMUL", "DSETP", "DMNMX") or (base in ("F2F", "I2F", "F2I") and "F64" in opcode):
+        return "fp64"
+    if base == "MUFU":
+        return "mufu"
+    if base in ("LDS", "STS", "ATOMS"):
+        return "lds"
+    if base == "SHFL":
+        return "shfl"
+    if base in ("LDG", "STG", "LDL", "STL", "ATOMG", "ATOM", "RED", "LD", "ST"):
+        return "global"
+    return "other"
+
+
+def _operands(text: str) -> tuple[str, list[str], list[str]]:
+    """(opcode, destination registers, source registers) of one instruction, at 32-bit granularity: a 64-bit
+    operand (a ``D`` opcode's, a ``.64`` access's, an ``F64`` conversion's side, ``.WIDE``'s result and addend)
+    names its register and the next. The guard predicate is a source; ``RZ``, ``PT`` and constants name none."""
+    guard = re.match(r"^@!?(U?P\d+)\s+", text)
+    srcs_extra = [guard.group(1)] if guard else []
+    text = re.sub(r"^@!?U?P\w+\s+", "", text)
+    opcode, _, rest = text.partition(" ")
+    ops = [o.strip() for o in rest.split(",")] if rest.strip() else []
+    base = opcode.split(".")[0]
+    wide_all = base.startswith("D") and base in ("DFMA", "DADD", "DMUL", "DSETP", "DMNMX")
+    wide_mem = ".64" in opcode
+
+    def regs(operand: str, wide: bool) -> list[str]:
+        out = []
+        for r in _REG.findall(operand.replace(".reuse", "")):
+            out.append(r)
+            if wide and r[0] != "P" and not r.startswith("UP"):
+                pre = "UR" if r.startswith("UR") else "R"
+                out.append(f"{pre}{int(r[len(pre):]) + 1}")
+        return out
+
+    if base in _NO_DEST:
+        n_dst = 0
+    elif base.endswith("SETP") or base == "VOTE":
+        n_dst = sum(1 for o in ops[:2] if re.fullmatch(r"U?P(\d+|T)", o))
+    elif base == "SHFL" or (ops and re.fullmatch(r"U?P(\d+|T)", ops[0])):
+        n_dst = 2
+    else:
+        n_dst = 1
+        if len(ops) > 1 and re.fullmatch(r"U?P\d+", ops[1]) and base not in ("SEL", "FSEL", "PLOP3"):
+            n_dst = 2  # a carry or predicate out
+    dst, src = [], list(srcs_extra)
+    for k, o in enumerate(ops):
+        in_mem = o.startswith("[")
+        if k < n_dst:
+            wide = wide_all or (wide_mem and not in_mem) or ".WIDE" in opcode or (
+                base in ("F2F", "I2F") and opcode.split(".")[1:2] == ["F64"])
+            dst += regs(o, wide)
+        else:
+            last = k == len(ops) - 1
+            wide = (wide_all or (wide_mem and not in_mem and base not in ("LDS", "LDG", "LDL"))
+                    or (".WIDE" in opcode and last)
+                    or (base in ("F2F", "F2I") and opcode.endswith("F64")))
+            src += regs(o, wide)
+    return opcode, dst, src
+
+
+def dependency_chain(instructions: list[str], latency: dict | None = None) -> tuple[int, collections.Counter]:
+    """The longest chain of dependent results through ``instructions`` taken as one straight line (both sides of
+    every branch, every loop body once; memory dependencies not followed; unlimited issue): its cycles at
+    ``latency`` (default ``LATENCY``) and the instructions on it by latency class. A static bound on what one warp
+    of the stage waits for, to read against the measured stage."""
+    lat = dict(LATENCY if latency is None else latency)
+    ready: dict[str, tuple[int, int]] = {}  # register -> (cycle its value is ready, instruction that wrote it)
+    done: list[tuple[int, int]] = []  # per instruction: (finish cycle, the instruction it waited on, or -1)
+    classes = []
+    for i, t in enumerate(instructions):
+        opcode, dst, src = _operands(t)
+        cls = latency_class(opcode)
+        classes.append(cls)
+        start, prev = 0, -1
+        for r in src:
+            if r in ready and ready[r][0] > start:
+                start, prev = ready[r]
+        base = opcode.split(".")[0]
+        cost = 0 if base in _NO_DEST and cls == "other" else lat[cls]
+        done.append((start + cost, prev))
+        for r in dst:
+            ready[r] = (start + cost, i)
+    if not done:
+        return 0, collections.Counter()
+    end = max(range(len(done)), key=lambda k: done[k][0])
+    path = collections.Counter()
+    k = end
+    while k >= 0:
+        path[classes[k]] += 1
+        k = done[k][1]
+    return done[end][0], path
+
+
+def in_order_cycles(instructions: list[str], latency: dict | None = None, fp64_interval: int = 2) -> int:
+    """Cycles one warp alone takes through ``instructions`` as one straight line when it issues in order (one
+    instruction a cycle, at most one FP64 instruction every ``fp64_interval`` cycles: 16 FP64 lanes a scheduler),
+    each waiting for its sources (``latency``, default ``LATENCY``; memory dependencies not followed): the stage's
+    time where a scheduler has nothing else to issue while the warp waits. The dataflow bound of
+    :func:`dependency_chain` assumes every independent instruction may issue at once; this one does not."""
+    lat = dict(LATENCY if latency is None else latency)
+    ready: dict[str, int] = {}
+    t = 0
+    fp64_free = 0
+    end = 0
+    for text in instructions:
+        opcode, dst, src = _operands(text)
+        cls = latency_class(opcode)
+        start = max([t] + [ready.get(r, 0) for r in src])
+        if cls == "fp64":
+            start = max(start, fp64_free)
+            fp64_free = start + fp64_interval
+        base = opcode.split(".")[0]
+        cost = 0 if base in _NO_DEST and cls == "other" else lat[cls]
+        for r in dst:
+            ready[r] = start + cost
+        end = max(end, start + cost)
+        t = start + 1
+    return end
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--threads", type=int, default=224, help="block threads (the launch bound), default 224")
@@ -82,6 +217,8 @@ def main(argv=None) -> int:
                     help="the contact law's precision (float32: kernels/contact_f32.py), default float64")
     ap.add_argument("--layout", default="owner", choices=("owner", "items"),
                     help="the contact layout, default owner (the stage count assumes it)")
+    ap.add_argument("--latency", action="append", default=[], metavar="CLASS=N",
+                    help="a latency class's cycles for the chain estimates (classes: " + ", ".join(LATENCY) + ")")
     ap.add_argument("--out", default=None, help="folder for the build and k.sass (default: a temporary one)")
     ap.add_argument("--cuobjdump", default=None, help="path of cuobjdump")
     args = ap.parse_args(argv)
@@ -121,6 +258,16 @@ def main(argv=None) -> int:
     ops = opcode_counts(stage)
     print(f"stage instructions {len(stage)} (static)")
     print("  " + " ".join(f"{k}:{v}" for k, v in ops.most_common()))
+    lat = dict(LATENCY)
+    for item in args.latency:
+        name, _, value = item.partition("=")
+        if name not in lat or not value.isdigit():
+            raise SystemExit(f"error: --latency takes CLASS=N with CLASS one of {', '.join(lat)}, got {item!r}")
+        lat[name] = int(value)
+    cycles, path = dependency_chain(stage, lat)
+    print(f"the stage as one straight line, at latencies {lat} (assumed, cycles): its longest dependent chain "
+          f"{cycles} ({' '.join(f'{k}:{v}' for k, v in path.most_common())}); one warp issuing in order "
+          f"{in_order_cycles(stage, lat)}")
     print(f"SASS: {os.path.join(out, 'k.sass')}")
     return 0
 
