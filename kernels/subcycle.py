@@ -799,6 +799,15 @@ def stage_c(s: wp.int32):
 
 
 @wp.func
+def _block_total(part: _interval_vec):
+    """The block's sum of every thread's ``part`` (``wp.tile_sum``), read by every thread of the block: the read of a
+    register tile's element is itself a block barrier (CUDA ``__syncthreads``, twice), so it must not stand in code
+    that only some threads run (a read by thread 0 alone relied on the compiler to hoist the barriers out of the
+    branch)."""
+    return wp.tile_sum(wp.tile(part, preserve_type=True))[0]
+
+
+@wp.func
 def _cell_predictor(
     c: wp.int32,
     case: wp.int32,
@@ -826,7 +835,7 @@ def _cell_predictor(
         sp = cell_psi[c, m]
         sl = cell_dpsi[c, m]
         part = part + _interval_vec(sp * q, sp * qd, sp * qdd, sl * q, sl * qd, sl * qdd, wp.float64(0.0))
-    r = wp.tile_sum(wp.tile(part, preserve_type=True))[0]
+    r = _block_total(part)
     return r[0], r[1], r[2], r[3], r[4], r[5]
 
 
@@ -993,27 +1002,27 @@ def _close_sums(
         _store_sums(3 * n_modes + 5, _interval_vec(energy[case, 0], energy[case, 1], energy[case, 2], energy[case, 3],
                                                    energy[case, 4], energy[case, 5], energy[case, 6]), 7)
         _shared_f64(3 * n_modes + 12, energy[case, 7], 1)
-    tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+    # (a reduction's total is read from its tile by every thread: the read is a block barrier, see _block_total)
+    r = _block_total(part)
     if local == 0:
-        r = tot[0]
         _store_sums(n_modes, r, 5)
         if stamp != 0:
             g_reduced = _globaltimer_after(r[0])
-    tot_a = wp.tile_sum(wp.tile(part_a, preserve_type=True))
+    r_a = _block_total(part_a)
     if local == 0:
-        _store_sums(0, tot_a[0], n_modes)
+        _store_sums(0, r_a, n_modes)
     if n_modes > _CLOSE_MODES:
-        tot_b = wp.tile_sum(wp.tile(part_b, preserve_type=True))
+        r_b = _block_total(part_b)
         if local == 0:
-            _store_sums(_CLOSE_MODES, tot_b[0], n_modes - _CLOSE_MODES)
+            _store_sums(_CLOSE_MODES, r_b, n_modes - _CLOSE_MODES)
     # the modes past the first 14, 7 a block reduction
     for ch in range(2 * _CLOSE_MODES, n_modes, _CLOSE_MODES):
         part_m = _interval_vec()
         for k in range(local, n_c, nb):
             part_m = part_m + _cell_modes(cell_int, c0 + k, ch, n_modes)
-        tot_m = wp.tile_sum(wp.tile(part_m, preserve_type=True))
+        r_m = _block_total(part_m)
         if local == 0:
-            _store_sums(ch, tot_m[0], n_modes - ch)
+            _store_sums(ch, r_m, n_modes - ch)
     block_sync()
     return f0, f1, g_drive, g_loaded, g_reduced
 
@@ -1163,9 +1172,8 @@ def _sample_case(
         rec_qd[row, case, m] = qd_m
     for k in range(local + nb, 8, nb):
         rec_case[row, case, k] = energy[case, k]
-    tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+    r = _block_total(part)
     if local == 0:
-        r = tot[0]
         rec_case[row, case, 8] = r[0]
         rec_case[row, case, 9] = r[1]
         rec_case[row, case, 10] = r[2]
@@ -1772,10 +1780,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 if sample_row >= 0 and pass_i == 0:
                     # the sample's loads, just evaluated (its particle energies at the end); then the interval's
                     # integrals start from zero
-                    smp = wp.tile_sum(wp.tile(_interval_vec(i_fz, i_mx, zero, zero, i_u, zero, zero),
-                                              preserve_type=True))
+                    r = _block_total(_interval_vec(i_fz, i_mx, zero, zero, i_u, zero, zero))
                     if local == 0 and c < n_cells:
-                        r = smp[0]
                         cell_sample_out[c, 0] = r[0]
                         cell_sample_out[c, 1] = r[1]
                         cell_sample_out[c, 4] = r[4]
@@ -1795,10 +1801,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         s_ke = (s_ke + half * s_m * wp.dot(s_v, s_v)
                                 + half * wp.dot(s_w, s_w) / particle_inv_inertia[i])
                         s_pe = s_pe - s_m * wp.dot(gravity, particle_q[i])
-                ens = wp.tile_sum(wp.tile(_interval_vec(zero, zero, s_ke, s_pe, zero, zero, zero),
-                                          preserve_type=True))
+                r = _block_total(_interval_vec(zero, zero, s_ke, s_pe, zero, zero, zero))
                 if local == 0 and c < n_cells:
-                    r = ens[0]
                     cell_sample_out[c, 2] = r[2]
                     cell_sample_out[c, 3] = r[3]
             # write the cell back
@@ -1814,9 +1818,8 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_w[i] = _sh_vec(bp + 24)
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
-            tot = wp.tile_sum(wp.tile(part, preserve_type=True))
+            r = _block_total(part)
             if local == 0 and c < n_cells:
-                r = tot[0]
                 if eval_only != 0:  # the cell's reaction force, moment and contact elastic energy
                     if not sampling:
                         cell_int_out[c, 0] = r[0]
