@@ -64,6 +64,18 @@ alternate() {
     baselines "$2"
   done
 }
+# one case with the phase clocks (the launch timeline), 10 steps per beam update, after a 50 ms settle and 50 ms of
+# drive:  timeline DEFAULT_TIMEOUT SIM   (T1 overrides the timeout)
+timeline() {
+  T=${T1:-$1} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time "$2" --subcycle-steps 10 --phase-clocks \
+    --variants 8:float64:1:owner
+}
+# 16 cases after a 20 ms settle and 10 ms of drive, 10 ms timed, VARIANTS (default: one lane, the batch default)
+#   cases16 [VARIANTS]
+cases16() {
+  T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
+    --variants "${1:-1:float64:16:owner:10}"
+}
 # the CUDA tests of the one-launch interval's close and the riding sample (and more with extra -k terms):
 #   cudaclose SECONDS [FILES_AND_TERMS]
 cudaclose() {
@@ -135,8 +147,7 @@ for what in "${@:-all}"; do
     # the phase clocks' timeline, one case at 10 and 20 steps: each launch's period, its boundary (its last block's
     # exit to the next launch's first entry), its blocks' entry spread and spans (mean and longest): does the ~18 us
     # an interval outside the blocks' mean work lie in the launch's end and start or in its slowest cell?
-    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 150 0.05
     T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 20 --phase-clocks \
       --variants 8:float64:1:owner ;;
   esac
@@ -176,11 +187,9 @@ for what in "${@:-all}"; do
     # against .device/base, ~6 min: the CUDA tests of the close first, the timeline with the sums' parts, one case
     # alternating with the baselines, 16 cases against them
     cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
-    T=${T1:-100} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 100 0.04
     alternate 100 0.04
-    T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 1:float64:16:owner:10
+    cases16
     basebatch ;;
   esac
   case $what in
@@ -188,8 +197,7 @@ for what in "${@:-all}"; do
     # the handover's CUDA tests first (the close, the riding sample, the batches' close, the ring), then its timeline
     # with the sums' parts and one case of each baseline of .device/base (~4 min)
     cudaclose 150 " or phase_clocks or cases or close_sums or converges"
-    T=${T1:-100} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.04 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 100 0.04
     baselines 0.04 ;;
   esac
   case $what in
@@ -197,12 +205,10 @@ for what in "${@:-all}"; do
     # the close's handover and stamped sums (this commit) against .device/base (8a1c6d6: atomics; f1d9466: L2
     # loads), ~6 min: the timeline with the sums' parts, one case against both, 16 cases against 8a1c6d6's, then the
     # CUDA tests of the close, the ring, the mixed cells and the batches' close
-    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 150 0.05
     T=120 bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --variants 8:float64:1
     baselines 0.05
-    T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 1:float64:16:owner:10
+    cases16
     basebatch
     cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder or cases" ;;
   esac
@@ -211,11 +217,9 @@ for what in "${@:-all}"; do
     # the close's and the sample's reads from L2 (f1d9466) against the generic float64 atomics of .device/base
     # (8a1c6d6), ~6 min: the timeline with the close's parts, one case alternating, 16 cases at one lane (float64,
     # float32 law) and the baselines' 16 cases, then the CUDA tests of the close, the ring and the mixed cells
-    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 150 0.05
     alternate 120 0.05
-    T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
-      --variants 1:float64:16:owner:10,1:float32:16:owner:10
+    cases16 1:float64:16:owner:10,1:float32:16:owner:10
     basebatch
     cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder" ;;
   esac
@@ -225,8 +229,7 @@ for what in "${@:-all}"; do
     # one-wave reads, the load's barrier check), this commit against the baselines of .device/base (e9a1d08: the
     # close in three waves), one case, alternating, then the CUDA tests of the close, the phase clocks' ring and the
     # mixed cells
-    T=${T1:-150} bench --balls 28 --settle 0.05 --pre-drive 0.05 --sim-time 0.05 --subcycle-steps 10 --phase-clocks \
-      --variants 8:float64:1:owner
+    timeline 150 0.05
     alternate 120 0.05
     cudaclose 240 " or phase_clocks or mixed_particles or converges or recorder" ;;
   esac

@@ -108,7 +108,7 @@ def _operands(text: str) -> tuple[str, list[str], list[str]]:
     opcode, _, rest = text.partition(" ")
     ops = [o.strip() for o in rest.split(",")] if rest.strip() else []
     base = opcode.split(".")[0]
-    wide_all = base.startswith("D") and base in ("DFMA", "DADD", "DMUL", "DSETP", "DMNMX")
+    wide_all = base in ("DFMA", "DADD", "DMUL", "DSETP", "DMNMX")
     wide_mem = ".64" in opcode
 
     def regs(operand: str, wide: bool) -> list[str]:
