@@ -160,11 +160,10 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
     cfg.write_text(warpdamp.load_config({**CFG, "sweep": {"particles.per_cell": [3, 4]},
                                          "run": {**CFG["run"], "duration": 5.0}}).to_toml())
     out = tmp_path / "long.h5"
-    # the simulated time of both parts together: ~300 ms of record each, so that the slower part too has more than
-    # the ~12 ms an acquisition needs (at 0.12, ~60 ms each, a part that lagged the other kept too short a record:
-    # 1 CI run in 5 on 2026-12-20; at 0.3, twice under load on 2026-12-23: a part read 'complete' after its SIGTERM,
-    # then a KeyError reading a part)
-    rc, err = run_and_terminate(["run", cfg, "--workers", "2", "-o", out], r"t = ([0-9.]+)/", 0.6)
+    # stopped at 1.5 s of the parts' summed progress (~750 ms of record each, of 5 s), so that even a part that lags
+    # far behind the other has more than the ~12 ms an acquisition needs; 0.12, 0.3 and 0.6 each left a part without
+    # one under load (CI runs of 2026-12-20, -23, -24)
+    rc, err = run_and_terminate(["run", cfg, "--workers", "2", "-o", out], r"t = ([0-9.]+)/", 1.5)
     assert rc == 130 and "kept in" in err
     assert not out.exists()
     parts = sorted((tmp_path / ".long.h5.parts").glob("part_*.h5"))
@@ -175,6 +174,8 @@ def test_a_stopped_workers_run_keeps_its_parts(device, tmp_path):
     for part in parts:
         with h5py.File(part) as f:
             assert f.attrs["status"].startswith("interrupted: SIGTERM")
+            rows = len(f["record/time"]) if "record/time" in f else 0
+            assert "acquisition/time" in f, (part.name, rows, f.attrs.get("acquisition_note", ""))
             assert len(f["acquisition/time"]) > 5
 
 
