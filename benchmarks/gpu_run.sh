@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [columns|reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [hybridmin|branches|columns|reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -188,6 +188,22 @@ for what in "${@:-all}"; do
     # alternating with the baselines, 16 cases against them
     cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
     timeline 100 0.04
+    alternate 100 0.04
+    cases16
+    basebatch ;;
+  esac
+  case $what in
+  hybridmin)
+    # the CUDA tests of the close and the batches (the 1-lane build), then 16 cases against .device/base (~3 min)
+    cudaclose 120 " or cases or warp_that_holds"
+    cases16
+    basebatch ;;
+  esac
+  case $what in
+  branches)
+    # this commit's CUDA tests of the close, then one case alternating with the trees of .device/base and 16 cases
+    # against them (columns without the timeline, ~5 min)
+    cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
     alternate 100 0.04
     cases16
     basebatch ;;
