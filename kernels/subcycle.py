@@ -798,6 +798,28 @@ def stage_c(s: wp.int32):
     return wp.float64(0.5)
 
 
+_BLOCK_TOTAL0 = f"""
+auto t = wp::tile<wp::vec_t<{INTERVAL_COLUMNS}, wp::float64>>(part);
+auto total = wp::tile_sum(t);
+#if WP_TILE_BLOCK_DIM > 32
+return total.data[0];
+#else
+return wp::tile_extract(total, 0);
+#endif
+"""
+
+
+@wp.func_native(_BLOCK_TOTAL0)
+def _block_total0(part: _interval_vec) -> _interval_vec:
+    """The block's sum of every thread's ``part`` (``wp.tile_sum``, the same reduction as :func:`_block_total`, to
+    the bit), valid in thread 0 alone: in a block of several warps the reduction leaves its total in thread 0's
+    register, which this returns without the tile element read's two block barriers. A build of one-warp blocks (the
+    batch's) reads the element as :func:`_block_total` does: there the barriers are what lets the compiler treat the
+    next reduction's shuffles as converged (without them the batch build grew by ~30 %, WARPSYNC slow paths). Every
+    thread of the block must take part."""
+    ...
+
+
 @wp.func
 def _block_total(part: _interval_vec):
     """The block's sum of every thread's ``part`` (``wp.tile_sum``), read by every thread of the block: the read of a
@@ -1002,17 +1024,17 @@ def _close_sums(
         _store_sums(3 * n_modes + 5, _interval_vec(energy[case, 0], energy[case, 1], energy[case, 2], energy[case, 3],
                                                    energy[case, 4], energy[case, 5], energy[case, 6]), 7)
         _shared_f64(3 * n_modes + 12, energy[case, 7], 1)
-    # (a reduction's total is read from its tile by every thread: the read is a block barrier, see _block_total)
-    r = _block_total(part)
+    # (each total in thread 0, which alone uses them: _block_total0)
+    r = _block_total0(part)
     if local == 0:
         _store_sums(n_modes, r, 5)
         if stamp != 0:
             g_reduced = _globaltimer_after(r[0])
-    r_a = _block_total(part_a)
+    r_a = _block_total0(part_a)
     if local == 0:
         _store_sums(0, r_a, n_modes)
     if n_modes > _CLOSE_MODES:
-        r_b = _block_total(part_b)
+        r_b = _block_total0(part_b)
         if local == 0:
             _store_sums(_CLOSE_MODES, r_b, n_modes - _CLOSE_MODES)
     # the modes past the first 14, 7 a block reduction
@@ -1020,7 +1042,7 @@ def _close_sums(
         part_m = _interval_vec()
         for k in range(local, n_c, nb):
             part_m = part_m + _cell_modes(cell_int, c0 + k, ch, n_modes)
-        r_m = _block_total(part_m)
+        r_m = _block_total0(part_m)
         if local == 0:
             _store_sums(ch, r_m, n_modes - ch)
     block_sync()
@@ -1172,7 +1194,7 @@ def _sample_case(
         rec_qd[row, case, m] = qd_m
     for k in range(local + nb, 8, nb):
         rec_case[row, case, k] = energy[case, k]
-    r = _block_total(part)
+    r = _block_total0(part)
     if local == 0:
         rec_case[row, case, 8] = r[0]
         rec_case[row, case, 9] = r[1]
@@ -1780,7 +1802,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                 if sample_row >= 0 and pass_i == 0:
                     # the sample's loads, just evaluated (its particle energies at the end); then the interval's
                     # integrals start from zero
-                    r = _block_total(_interval_vec(i_fz, i_mx, zero, zero, i_u, zero, zero))
+                    r = _block_total0(_interval_vec(i_fz, i_mx, zero, zero, i_u, zero, zero))
                     if local == 0 and c < n_cells:
                         cell_sample_out[c, 0] = r[0]
                         cell_sample_out[c, 1] = r[1]
@@ -1801,7 +1823,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                         s_ke = (s_ke + half * s_m * wp.dot(s_v, s_v)
                                 + half * wp.dot(s_w, s_w) / particle_inv_inertia[i])
                         s_pe = s_pe - s_m * wp.dot(gravity, particle_q[i])
-                r = _block_total(_interval_vec(zero, zero, s_ke, s_pe, zero, zero, zero))
+                r = _block_total0(_interval_vec(zero, zero, s_ke, s_pe, zero, zero, zero))
                 if local == 0 and c < n_cells:
                     cell_sample_out[c, 2] = r[2]
                     cell_sample_out[c, 3] = r[3]
@@ -1818,7 +1840,7 @@ def subcycle_particles_kernel(max_threads: int = MAX_BLOCK, min_blocks: int = 1,
                     stage_w[i] = _sh_vec(bp + 24)
             # the cell's interval integrals: one block reduction of the threads' 7 partial sums
             part = _interval_vec(i_fz, i_mx, i_pn, i_pf, i_u, i_pz, i_pm)
-            r = _block_total(part)
+            r = _block_total0(part)
             if local == 0 and c < n_cells:
                 if eval_only != 0:  # the cell's reaction force, moment and contact elastic energy
                     if not sampling:
