@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Everything the GPU machine does, in one call (device call 2 of the staging in README "Running on the GPU"):
 # unpack Warp, install warpdamp, run the benchmarks, the device agreement checks and the test suite on
-# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [hybridmin|branches|columns|reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
+# cuda:0; results under $OUT.   Usage: bash benchmarks/gpu_run.sh [hybridmin|branches|batchbounds|columns|reduce|quick|cudaquick|handovermin|handover|l2close|nextlease|skinlist|ownerclocks|timeline|ensemble|seated|batch1|batchsizes|lanes|batchblocks|boundary|clockstest|laws|short|batchpair|recheck|prof|cputhreads|resume|f32sub|gl|paper40|clocks|clockcheck|ab|mini|tiny|micro|nano|first|ncu2|lean|batches|ownertrace|cudatests|trace|nsub|ncu|profile|main|bench|batch|stage|check|tests|quicktests|converge|all]... ("none": install only)
 set -u
 OUT=${OUT:-/tmp/out}
 repo=$(pwd)
@@ -255,6 +255,13 @@ for what in "${@:-all}"; do
     # registers and ~77 spill loads and stores) against 2 lanes at 5 blocks per SM (two waves), alternating (the
     # 8-block build, 216 registers and no spills, did not get to run inside T's 120 s on 2026-12-24)
     batch16 2:float64:16:owner:5,1:float64:16:owner:10 ;;
+  esac
+  case $what in
+  batchbounds)
+    # 16 cases at one lane: the launch bound of 10 blocks per SM (168 registers, 79 spill loads and stores, 1320
+    # slots for 1296 blocks: one wave) against 8 (224 registers, 5; 9 blocks fit by registers, 1188 slots: a second
+    # wave of 108 blocks), alternating (static SASS of 2026-12-25; the 8-block build never ran inside a timeout)
+    T=150 batch16 1:float64:16:owner:10,1:float64:16:owner:8 ;;
   esac
   case $what in
   batchsizes)
