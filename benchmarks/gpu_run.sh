@@ -260,7 +260,9 @@ for what in "${@:-all}"; do
   batchbounds)
     # 16 cases at one lane: the launch bound of 10 blocks per SM (168 registers, 79 spill loads and stores, 1320
     # slots for 1296 blocks: one wave) against 8 (224 registers, 5; 9 blocks fit by registers, 1188 slots: a second
-    # wave of 108 blocks), alternating (static SASS of 2026-12-25; the 8-block build never ran inside a timeout)
+    # wave of 108 blocks), alternating (static SASS of 2026-12-25; the 8-block build never ran inside a timeout);
+    # first this commit's CUDA tests of the close and the batches (543c76a's file has not run on CUDA; ~5 min in all)
+    cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
     T=150 batch16 1:float64:16:owner:10,1:float64:16:owner:8 ;;
   esac
   case $what in
