@@ -76,6 +76,9 @@ cases16() {
   T=150 bench --balls 28 --settle 0.02 --pre-drive 0.01 --sim-time 0.01 --subcycle-steps 10 \
     --variants "${1:-1:float64:16:owner:10}"
 }
+# the -k terms past the close and the riding sample that the close's kernel changes run: the phase clocks, the batches'
+# close, the close's sums, the convergence and the 40-cell close
+CLOSE_TERMS=" or phase_clocks or cases or close_sums or converges or warp_that_holds"
 # the CUDA tests of the one-launch interval's close and the riding sample (and more with extra -k terms):
 #   cudaclose SECONDS [FILES_AND_TERMS]
 cudaclose() {
@@ -186,7 +189,7 @@ for what in "${@:-all}"; do
     # the close's one-barrier reduction (2a2b69b, reduce) or the cells' integrals stored column by column (columns)
     # against .device/base, ~6 min: the CUDA tests of the close first, the timeline with the sums' parts, one case
     # alternating with the baselines, 16 cases against them
-    cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
+    cudaclose 150 "$CLOSE_TERMS"
     timeline 100 0.04
     alternate 100 0.04
     cases16
@@ -203,7 +206,7 @@ for what in "${@:-all}"; do
   branches)
     # this commit's CUDA tests of the close, then one case alternating with the trees of .device/base and 16 cases
     # against them (columns without the timeline, ~5 min)
-    cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
+    cudaclose 150 "$CLOSE_TERMS"
     alternate 100 0.04
     cases16
     basebatch ;;
@@ -262,7 +265,7 @@ for what in "${@:-all}"; do
     # slots for 1296 blocks: one wave) against 8 (224 registers, 5; 9 blocks fit by registers, 1188 slots: a second
     # wave of 108 blocks), alternating (static SASS of 2026-12-25; the 8-block build never ran inside a timeout);
     # first this commit's CUDA tests of the close and the batches (543c76a's file has not run on CUDA; ~5 min in all)
-    cudaclose 150 " or phase_clocks or cases or close_sums or converges or warp_that_holds"
+    cudaclose 150 "$CLOSE_TERMS"
     T=150 batch16 1:float64:16:owner:10,1:float64:16:owner:8 ;;
   esac
   case $what in
